@@ -1,0 +1,41 @@
+cmake_minimum_required(VERSION 3.25)
+project(mvio VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(MVIO_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(MVIO_BUILD_BENCH "Build the Google Benchmark executable mvio_bench" ON)
+option(MVIO_WERROR "Treat warnings as errors" ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(fmt REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+include(cmake/MvioModule.cmake)
+
+add_subdirectory(src/core)
+add_subdirectory(src/geometry)
+add_subdirectory(src/imu)
+add_subdirectory(src/graph)
+add_subdirectory(src/factors)
+add_subdirectory(src/io)
+add_subdirectory(src/sim)
+add_subdirectory(apps)
+
+if(MVIO_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(MVIO_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,11 @@
+#pragma once
+#include <CLI/CLI.hpp>
+
+namespace mvio::app {
+
+/// Each verb registers its subcommand and options; the callback runs it and returns the
+/// process exit code.
+void addPreintegrateCommand(CLI::App& app, int* exit_code);
+void addRunCommand(CLI::App& app, int* exit_code);
+
+}  // namespace mvio::app

@@ -1,0 +1,1 @@
+mvio_add_module(core SOURCES error.cc DEPS Eigen3::Eigen fmt::fmt)

@@ -1,0 +1,47 @@
+#include <mvio/factors/imu_factor.h>
+
+namespace mvio {
+
+ImuFactor::ImuFactor(Key pose_i, Key vel_i, Key pose_j, Key vel_j, Key bias_i, PreintegratedImu pim)
+    : TypedFactor({pose_i, vel_i, pose_j, vel_j, bias_i},
+                  NoiseModel::fromCovariance(pim.covariance())),
+      pim_(std::move(pim)) {}
+
+BiasRandomWalkFactor::BiasRandomWalkFactor(Key bias_i, Key bias_j, double dt_ij,
+                                           const ImuParams& params)
+    : TypedFactor({bias_i, bias_j},
+                  NoiseModel::fromCovariance(params.biasRandomWalkCovariance(dt_ij))) {
+  MVIO_ASSERT(dt_ij > 0.0, "bias random walk over dt = {} s; need dt > 0", dt_ij);
+}
+
+StatePriorFactor::StatePriorFactor(Key pose, Key vel, Key bias, const Pose3& T_prior,
+                                   const Vec3& v_prior, const ImuBias& b_prior,
+                                   const Mat15& covariance)
+    : TypedFactor({pose, vel, bias}, NoiseModel::fromCovariance(covariance)),
+      T_prior_(T_prior),
+      v_prior_(v_prior),
+      b_prior_(b_prior) {}
+
+Vec15 StatePriorFactor::evaluate(const Pose3& T, const Vec3& v, const ImuBias& b, MatRC<15, 6>* J_T,
+                                 MatRC<15, 3>* J_v, MatRC<15, 6>* J_b) const {
+  Vec15 r;
+  Mat6 J_pose;
+  r.head<6>() = T_prior_.local(T, J_T ? &J_pose : nullptr);
+  r.segment<3>(6) = v - v_prior_;
+  r.tail<6>() = b.vector() - b_prior_.vector();
+  if (J_T) {
+    J_T->setZero();
+    J_T->topRows<6>() = J_pose;
+  }
+  if (J_v) {
+    J_v->setZero();
+    J_v->middleRows<3>(6).setIdentity();
+  }
+  if (J_b) {
+    J_b->setZero();
+    J_b->bottomRows<6>().setIdentity();
+  }
+  return r;
+}
+
+}  // namespace mvio

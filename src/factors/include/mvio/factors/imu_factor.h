@@ -1,0 +1,72 @@
+#pragma once
+/// Preintegrated IMU factor (Knowl 2 and 5) and bias random-walk factor (Knowl 7, item 3).
+/// Thin adapters: the math is in imu/preintegration.h; these bind keys and noise models.
+#include <mvio/graph/factor.h>
+#include <mvio/imu/preintegration.h>
+
+namespace mvio {
+
+/// Residual [r_dR, r_dv, r_dp] between (T_w_bi, v_i, T_w_bj, v_j, b_i), whitened by the
+/// preintegrated covariance Sigma_ij.
+class ImuFactor : public TypedFactor<ImuFactor, 9, Pose3, Vec3, Pose3, Vec3, ImuBias> {
+ public:
+  ImuFactor(Key pose_i, Key vel_i, Key pose_j, Key vel_j, Key bias_i, PreintegratedImu pim);
+
+  const PreintegratedImu& preintegrated() const { return pim_; }
+
+  Vec9 evaluate(const Pose3& T_i, const Vec3& v_i, const Pose3& T_j, const Vec3& v_j,
+                const ImuBias& b_i, Mat96* J_Ti, Mat93* J_vi, Mat96* J_Tj, Mat93* J_vj,
+                Mat96* J_bi) const {
+    return pim_.residual(T_i, v_i, T_j, v_j, b_i, J_Ti, J_vi, J_Tj, J_vj, J_bi);
+  }
+
+ private:
+  PreintegratedImu pim_;
+};
+
+/// r = b_j - b_i (order [b_g, b_a]) with covariance dt_ij diag(sigma_bg^2 I, sigma_ba^2 I).
+class BiasRandomWalkFactor : public TypedFactor<BiasRandomWalkFactor, 6, ImuBias, ImuBias> {
+ public:
+  BiasRandomWalkFactor(Key bias_i, Key bias_j, double dt_ij, const ImuParams& params);
+
+  Vec6 evaluate(const ImuBias& b_i, const ImuBias& b_j, Mat6* J_bi, Mat6* J_bj) const {
+    if (J_bi) *J_bi = -Mat6::Identity();
+    if (J_bj) J_bj->setIdentity();
+    return b_j.vector() - b_i.vector();
+  }
+};
+
+/// A prior on one variable: r = local(prior, x), Jacobian through the retraction of x.
+template <class T>
+class PriorFactor : public TypedFactor<PriorFactor<T>, Manifold<T>::kDim, T> {
+ public:
+  static constexpr int kDim = Manifold<T>::kDim;
+  PriorFactor(Key key, const T& prior, NoiseModel noise)
+      : TypedFactor<PriorFactor<T>, kDim, T>({key}, std::move(noise)), prior_(prior) {}
+
+  const T& prior() const { return prior_; }
+  VecN<kDim> evaluate(const T& x, MatRC<kDim, kDim>* J_x) const {
+    return localWithJacobian(prior_, x, J_x);
+  }
+
+ private:
+  T prior_;
+};
+
+/// A prior on a full keyframe state (pose, velocity, bias), with a 15x15 covariance in the
+/// order [dphi, dp, dv, db_g, db_a] so that the blocks may be correlated.
+class StatePriorFactor : public TypedFactor<StatePriorFactor, 15, Pose3, Vec3, ImuBias> {
+ public:
+  StatePriorFactor(Key pose, Key vel, Key bias, const Pose3& T_prior, const Vec3& v_prior,
+                   const ImuBias& b_prior, const Mat15& covariance);
+
+  Vec15 evaluate(const Pose3& T, const Vec3& v, const ImuBias& b, MatRC<15, 6>* J_T,
+                 MatRC<15, 3>* J_v, MatRC<15, 6>* J_b) const;
+
+ private:
+  Pose3 T_prior_;
+  Vec3 v_prior_;
+  ImuBias b_prior_;
+};
+
+}  // namespace mvio

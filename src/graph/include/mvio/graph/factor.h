@@ -1,0 +1,82 @@
+#pragma once
+/// The nonlinear factor interface the graph and solvers use.
+///
+/// A factor f(x_1..x_n) contributes 0.5 ||W r(x)||^2 to the cost, with r its unwhitened
+/// residual and W the square-root information of its NoiseModel. Solvers call linearize(),
+/// which returns the whitened residual W r and the whitened Jacobian blocks W dr/d(delta_k),
+/// one per key, taken with respect to the variable's retraction (x_k <- retract(x_k, d)).
+/// Whitening happens here and nowhere else.
+#include <tuple>
+#include <utility>
+#include <vector>
+
+#include <mvio/core/manifold.h>
+#include <mvio/core/types.h>
+#include <mvio/graph/key.h>
+#include <mvio/graph/noise_model.h>
+#include <mvio/graph/values.h>
+
+namespace mvio {
+
+class Factor {
+ public:
+  Factor(std::vector<Key> keys, NoiseModel noise);
+  virtual ~Factor() = default;
+  Factor(const Factor&) = default;
+  Factor& operator=(const Factor&) = default;
+
+  const std::vector<Key>& keys() const { return keys_; }
+  const NoiseModel& noiseModel() const { return noise_; }
+  int residualDim() const { return noise_.dim(); }
+
+  /// Unwhitened residual r(x); when J is non-null, one block dr/d(delta_k) per key
+  /// (residualDim x dim(key)), resized by the callee.
+  virtual VecX unwhitenedError(const Values& x, std::vector<MatX>* J = nullptr) const = 0;
+
+  /// Whitened residual W r and whitened Jacobian blocks W J_k.
+  VecX linearize(const Values& x, std::vector<MatX>* J = nullptr) const;
+  /// 0.5 ||W r(x)||^2
+  double error(const Values& x) const;
+
+ private:
+  std::vector<Key> keys_;
+  NoiseModel noise_;
+};
+
+/// A factor with a fixed residual size and typed variables. Derived implements
+///   VecN<R> evaluate(const Vars&... x, MatRC<R, Manifold<Vars>::kDim>*... J) const;
+/// with null Jacobian pointers meaning "not needed".
+template <class Derived, int R, class... Vars>
+class TypedFactor : public Factor {
+ public:
+  static constexpr int kResidualDim = R;
+  using Residual = VecN<R>;
+  template <class V>
+  using Jacobian = MatRC<R, Manifold<V>::kDim>;
+
+  TypedFactor(std::vector<Key> keys, NoiseModel noise) : Factor(std::move(keys), std::move(noise)) {
+    MVIO_ASSERT(this->keys().size() == sizeof...(Vars), "factor with {} keys for {} variables",
+                this->keys().size(), sizeof...(Vars));
+    MVIO_ASSERT(residualDim() == R, "noise model of dim {} for a residual of dim {}", residualDim(),
+                R);
+  }
+
+  VecX unwhitenedError(const Values& x, std::vector<MatX>* J = nullptr) const final {
+    return evaluateAt(x, J, std::index_sequence_for<Vars...>{});
+  }
+
+ private:
+  template <std::size_t... I>
+  VecX evaluateAt(const Values& x, std::vector<MatX>* J, std::index_sequence<I...>) const {
+    const auto& self = static_cast<const Derived&>(*this);
+    if (!J)
+      return self.evaluate(x.at<Vars>(keys()[I])..., static_cast<Jacobian<Vars>*>(nullptr)...);
+    std::tuple<Jacobian<Vars>...> blocks;
+    const VecX r = self.evaluate(x.at<Vars>(keys()[I])..., &std::get<I>(blocks)...);
+    J->resize(sizeof...(Vars));
+    (((*J)[I] = std::get<I>(blocks)), ...);
+    return r;
+  }
+};
+
+}  // namespace mvio

@@ -1,0 +1,40 @@
+#pragma once
+/// IMU readings sampled from a trajectory, with optional white noise and bias random walks
+/// drawn from a seeded generator (deterministic for a given seed).
+#include <cstdint>
+#include <vector>
+
+#include <mvio/imu/imu_params.h>
+#include <mvio/imu/imu_types.h>
+#include <mvio/sim/trajectory.h>
+
+namespace mvio::sim {
+
+struct ImuSimOptions {
+  double rate_hz = 200.0;         ///< sampling rate [Hz]
+  double duration_s = 10.0;       ///< samples at t0, t0 + 1/rate, ... while t <= t0 + duration
+  Timestamp t0_ns = 0;            ///< first timestamp [ns]
+  ImuParams params;               ///< noise densities and gravity
+  bool add_noise = false;         ///< white noise with the densities of `params`
+  bool bias_random_walk = false;  ///< let the bias drift with the random walks of `params`
+  ImuBias initial_bias;           ///< bias at t0 (added to every reading)
+  std::uint64_t seed = 1;
+};
+
+struct SimulatedImu {
+  std::vector<ImuSample> samples;
+  std::vector<ImuBias> true_bias;  ///< the bias in effect at each sample
+};
+
+/// Sample k has timestamp t0 + round(k * 1e9 / rate) ns and the exact reading of the
+/// trajectory at that instant (plus bias and noise). The discrete white noise has covariance
+/// sigma^2 / dt (Knowl 3); the bias steps by sqrt(dt) sigma_b N(0, I).
+SimulatedImu simulateImu(const Trajectory& trajectory, const ImuSimOptions& options);
+
+/// The exact motion when the reading (omega_b, acc_b) is held constant over dt from state x
+/// (the model the preintegration assumes): R' = R Exp(w dt), v' = v + g dt + R a dt,
+/// p' = p + v dt + g dt^2/2 + R a dt^2/2. For a noise-free discrete ground truth.
+NavState propagateHeldReading(const NavState& x, const Vec3& omega_b, const Vec3& acc_b, double dt,
+                              const Vec3& gravity_w);
+
+}  // namespace mvio::sim

@@ -1,0 +1,28 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Tests that read ../shared/data find it here; they skip with a message when it is absent.
+get_filename_component(MVIO_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+
+function(mvio_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    MVIO_SHARED_DATA_DIR="${MVIO_SHARED_DATA_DIR}"
+    MVIO_FIXTURES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fixtures"
+    MVIO_CLI_PATH="$<TARGET_FILE:mvio>")
+  mvio_set_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+mvio_add_test(test_geometry SOURCES geometry/test_so3.cc geometry/test_manifold_laws.cc
+              DEPS mvio::imu)
+mvio_add_test(test_imu SOURCES imu/test_preintegration.cc imu/test_covariance.cc
+              imu/test_euler.cc imu/test_real_imu.cc DEPS mvio::imu mvio::sim mvio::io)
+mvio_add_test(test_factors SOURCES factors/test_factors.cc graph/test_graph_basics.cc
+              DEPS mvio::factors mvio::sim)
+mvio_add_test(test_io SOURCES io/test_readers.cc DEPS mvio::io)
+mvio_add_test(test_cli SOURCES cli/test_cli.cc DEPS mvio::io nlohmann_json::nlohmann_json)
+add_dependencies(test_cli mvio)

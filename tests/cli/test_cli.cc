@@ -1,0 +1,150 @@
+// The mvio command line as a user runs it: `mvio preintegrate` on an EuRoC-style folder,
+// its JSON against the library, and its errors on bad input; `mvio run` on the built-in
+// simulation.
+#include <array>
+#include <cstdio>
+#include <string>
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <mvio/imu/preintegration.h>
+#include <mvio/io/euroc.h>
+
+#include "testing/temp_dir.h"
+
+namespace mvio {
+namespace {
+
+struct Result {
+  int status;
+  std::string out;
+};
+
+// Runs the CLI with `args`, capturing stdout and stderr together.
+Result runCli(const std::string& args) {
+  const std::string cmd = fmt::format("'{}' {} 2>&1", MVIO_CLI_PATH, args);
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) return {-1, "popen failed"};
+  std::string out;
+  std::array<char, 4096> buf{};
+  while (std::size_t n = std::fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+// A small EuRoC imu0 folder: a rotating, accelerating motion at 200 Hz, with sensor.yaml.
+std::string writeImuFolder(const testing::TempDir& dir, bool with_yaml = true) {
+  std::string csv = "#timestamp [ns],w_x,w_y,w_z,a_x,a_y,a_z\n";
+  for (int k = 0; k <= 400; ++k) {
+    const double t = 0.005 * k;
+    csv += fmt::format("{},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}\n",
+                       1'000'000'000LL + 5'000'000LL * k, 0.3 * std::sin(t), -0.2, 0.5 * t,
+                       0.5 * std::cos(2 * t), 0.1, 9.81 + 0.2 * t);
+  }
+  const std::string path = dir.write("mav0/imu0/data.csv", csv);
+  if (with_yaml) {
+    dir.write("mav0/imu0/sensor.yaml",
+              "%YAML:1.0\nsensor_type: imu\ngyroscope_noise_density: 1.6968e-04\n"
+              "gyroscope_random_walk: 1.9393e-05\naccelerometer_noise_density: 2.0000e-3\n"
+              "accelerometer_random_walk: 3.0000e-3\n");
+  }
+  return path;
+}
+
+Mat3 mat3(const nlohmann::json& a) {
+  Mat3 m;
+  for (int i = 0; i < 9; ++i) m(i / 3, i % 3) = a.at(i).get<double>();
+  return m;
+}
+
+TEST(CliPreintegrate, PrintsTheLibraryResultAsJson) {
+  testing::TempDir dir;
+  const std::string imu = writeImuFolder(dir);
+  const Result r = runCli(fmt::format(
+      "preintegrate --imu '{}' --from 1100000000 --to 1600000000 --bias-gyro 0.01,-0.02,0.03 "
+      "--bias-acc 0.1,0.2,-0.1",
+      imu));
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+
+  // The same computation in-process: samples 20..119 (t in [1.1 s, 1.6 s)).
+  const auto s = readEurocImu(imu);
+  const ImuParams params = readImuSensorYaml(*sensorYamlBeside(imu));
+  PreintegratedImu pim(params, ImuBias(Vec3(0.01, -0.02, 0.03), Vec3(0.1, 0.2, -0.1)));
+  for (std::size_t k = 20; k < 120; ++k) {
+    pim.integrate(s[k].omega_b, s[k].acc_b, nsToSeconds(s[k + 1].t_ns - s[k].t_ns));
+  }
+  EXPECT_EQ(j.at("num_samples").get<int>(), 100);
+  EXPECT_NEAR(j.at("dt").get<double>(), 0.5, 1e-12);
+  EXPECT_LT((mat3(j.at("delta_R")) - pim.deltaR()).norm(), 1e-12);
+  EXPECT_LT((mat3(j.at("J_p_bg")) - pim.J_p_bg()).norm(), 1e-12);
+  EXPECT_LT((mat3(j.at("J_v_ba")) - pim.J_v_ba()).norm(), 1e-12);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(j.at("delta_p").at(i).get<double>(), pim.deltaP()[i], 1e-12);
+    EXPECT_NEAR(j.at("delta_v").at(i).get<double>(), pim.deltaV()[i], 1e-12);
+  }
+  ASSERT_EQ(j.at("covariance").size(), 81u);
+  for (int i = 0; i < 81; ++i) {
+    EXPECT_NEAR(j.at("covariance").at(i).get<double>(), pim.covariance()(i / 9, i % 9),
+                1e-12 * pim.covariance().norm());
+  }
+  EXPECT_NE(j.at("noise_source").get<std::string>().find("sensor.yaml"), std::string::npos);
+}
+
+TEST(CliPreintegrate, NoiseOptionsOverrideTheYaml) {
+  testing::TempDir dir;
+  const std::string imu = writeImuFolder(dir, /*with_yaml=*/false);
+  const Result missing =
+      runCli(fmt::format("preintegrate --imu '{}' --from 0 --to 2000000000", imu));
+  EXPECT_NE(missing.status, 0);
+  EXPECT_NE(missing.out.find("no sensor.yaml"), std::string::npos) << missing.out;
+  const Result given = runCli(fmt::format(
+      "preintegrate --imu '{}' --from 0 --to 2000000000 --gyro-noise 1e-3 --acc-noise 1e-2", imu));
+  ASSERT_EQ(given.status, 0) << given.out;
+  const auto j = nlohmann::json::parse(given.out);
+  EXPECT_DOUBLE_EQ(j.at("gyro_noise_density").get<double>(), 1e-3);
+  EXPECT_EQ(j.at("num_samples").get<int>(), 200);  // t in [1 s, 2 s)
+}
+
+TEST(CliPreintegrate, BadInputGivesAClearErrorAndNonzeroExit) {
+  testing::TempDir dir;
+  const std::string imu = writeImuFolder(dir);
+  // An interval with no samples.
+  Result r = runCli(fmt::format("preintegrate --imu '{}' --from 5000000000 --to 6000000000", imu));
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.out.find("no IMU sample in"), std::string::npos) << r.out;
+  // T1 past the last sample: the last sample has no interval.
+  r = runCli(fmt::format("preintegrate --imu '{}' --from 1000000000 --to 9000000000", imu));
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.out.find("last one"), std::string::npos) << r.out;
+  // A reversed interval.
+  r = runCli(fmt::format("preintegrate --imu '{}' --from 2 --to 1", imu));
+  EXPECT_NE(r.status, 0);
+  // A malformed row: the message names the file, the line and the field.
+  const std::string bad = dir.write(
+      "bad/imu0/data.csv", "#t,wx,wy,wz,ax,ay,az\n1000,0,0,0,0,0,9.8\n2000,0,x,0,0,0,9.8\n");
+  r =
+      runCli(fmt::format("preintegrate --imu '{}' --from 0 --to 2000 --gyro-noise 1e-3 "
+                         "--acc-noise 1e-2",
+                         bad));
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.out.find(bad + ":3: field 'w_y'"), std::string::npos) << r.out;
+  // A missing file.
+  r = runCli("preintegrate --imu /nonexistent/data.csv --from 0 --to 1");
+  EXPECT_NE(r.status, 0);
+  // A wrong gravity option.
+  r = runCli(fmt::format("preintegrate --imu '{}' --from 0 --to 2000000000 --gravity 0,0", imu));
+  EXPECT_NE(r.status, 0);
+}
+
+TEST(CliRun, BuiltInSimulationIsConsistent) {
+  const Result r = runCli("run --duration 20 --quiet");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("consistent"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("INCONSISTENT"), std::string::npos) << r.out;
+}
+
+}  // namespace
+}  // namespace mvio
