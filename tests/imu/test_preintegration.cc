@@ -81,6 +81,40 @@ TEST(Preintegration, OneAndTwoStepsHaveClosedFormValues) {
   EXPECT_DOUBLE_EQ(pim.dt(), 1.0);
 }
 
+TEST(Preintegration, OneStepCovarianceIsTheDiscreteNoiseMappedByB) {
+  // From Sigma_ii = 0, one step gives B Sigma_eta B^T (Knowl 3) in closed form.
+  const ImuParams p = testParams();
+  const Vec3 w(0.3, -0.2, 0.5), a(0.1, 0.2, 9.7);
+  const double dt = 0.01;
+  PreintegratedImu pim(p);
+  pim.integrate(w, a, dt);
+  const double sg2 = p.gyro_noise_density * p.gyro_noise_density;
+  const double sa2 = p.accel_noise_density * p.accel_noise_density;
+  const Mat3 Jr = rightJacobian(w * dt);
+  Mat9 expected = Mat9::Zero();
+  expected.block<3, 3>(0, 0) = sg2 * dt * Jr * Jr.transpose();
+  expected.block<3, 3>(3, 3) = sa2 * dt * Mat3::Identity();
+  expected.block<3, 3>(3, 6) = 0.5 * sa2 * dt * dt * Mat3::Identity();
+  expected.block<3, 3>(6, 3) = 0.5 * sa2 * dt * dt * Mat3::Identity();
+  expected.block<3, 3>(6, 6) = 0.25 * sa2 * dt * dt * dt * Mat3::Identity();
+  EXPECT_LT((pim.covariance() - expected).norm(), 1e-12 * expected.norm());
+  // A second step: Sigma = A Sigma A^T + B Sigma_eta B^T, with A and B written out densely.
+  pim.integrate(w, a, dt);
+  const Mat3 dR1 = expMap(w * dt);
+  Mat9 A = Mat9::Identity();
+  A.block<3, 3>(0, 0) = dR1.transpose();
+  A.block<3, 3>(3, 0) = -dR1 * hat(a) * dt;
+  A.block<3, 3>(6, 0) = -0.5 * dR1 * hat(a) * dt * dt;
+  A.block<3, 3>(6, 3) = dt * Mat3::Identity();
+  Eigen::Matrix<double, 9, 6> B = Eigen::Matrix<double, 9, 6>::Zero();
+  B.block<3, 3>(0, 0) = Jr * dt;
+  B.block<3, 3>(3, 3) = dR1 * dt;
+  B.block<3, 3>(6, 3) = 0.5 * dR1 * dt * dt;
+  const Mat9 two =
+      A * expected * A.transpose() + B * p.discreteMeasurementCovariance(dt) * B.transpose();
+  EXPECT_LT((pim.covariance() - two).norm(), 1e-12 * two.norm());
+}
+
 TEST(Preintegration, ConstantAngularVelocityIsIntegratedExactly) {
   const Vec3 w(0.9, -1.7, 2.3);  // 3 rad/s: more than a full turn in 3 s
   PreintegratedImu pim(testParams());
