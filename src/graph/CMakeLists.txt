@@ -1,1 +1,2 @@
-mvio_add_module(graph SOURCES key.cc noise_model.cc values.cc factor.cc DEPS mvio::core)
+mvio_add_module(graph SOURCES key.cc noise_model.cc values.cc factor.cc factor_graph.cc batch_solver.cc
+                DEPS mvio::core)

@@ -1,0 +1,185 @@
+// The batch Gauss-Newton / Levenberg-Marquardt solver on an IMU chain built from the
+// foundation's factors: the same optimum as an independent dense reference (numerical
+// Jacobians, dense solve), and the documented statuses for singular and non-finite problems.
+#include <map>
+
+#include <gtest/gtest.h>
+
+#include <mvio/factors/imu_factor.h>
+#include <mvio/graph/batch_solver.h>
+#include <mvio/sim/imu_simulator.h>
+
+#include "testing/numerical.h"
+
+namespace mvio {
+namespace {
+
+Key X(int i) { return symbol('x', i); }
+Key V(int i) { return symbol('v', i); }
+Key B(int i) { return symbol('b', i); }
+
+struct Chain {
+  FactorGraph graph;
+  Values truth, initial;
+};
+
+// Keyframes every 0.5 s on the circle, noisy IMU with the paper's noise, a prior on the
+// first state, and noisy pose priors on every keyframe standing in for vision.
+Chain imuChain(int keyframes, bool with_prior) {
+  sim::ImuSimOptions o;
+  o.rate_hz = 200.0;
+  o.duration_s = 0.5 * (keyframes - 1);
+  o.params.gyro_noise_density = 0.0007;
+  o.params.accel_noise_density = 0.019;
+  o.params.gyro_random_walk = 0.0004;
+  o.params.accel_random_walk = 0.012;
+  o.add_noise = true;
+  o.initial_bias = ImuBias(Vec3(0.003, -0.002, 0.001), Vec3(0.05, 0.02, -0.03));
+  const sim::CircleTrajectory traj;
+  const auto imu = sim::simulateImu(traj, o);
+  testing::Random rng(17);
+  Chain c;
+  for (int i = 0; i < keyframes; ++i) {
+    const NavState x = traj.at(0.5 * i).state;
+    c.truth.insert(X(i), x.pose());
+    c.truth.insert(V(i), x.velocity());
+    c.truth.insert(B(i), o.initial_bias);
+    const Vec6 d = (Vec6() << rng.normal3(0.02), rng.normal3(0.1)).finished();
+    c.initial.insert(X(i), x.pose().retract(d));
+    c.initial.insert(V(i), Vec3(x.velocity() + rng.normal3(0.1)));
+    c.initial.insert(B(i), ImuBias());
+    const Pose3 measured =
+        x.pose().retract((Vec6() << rng.normal3(0.01), rng.normal3(0.05)).finished());
+    c.graph.emplace<PriorFactor<Pose3>>(
+        X(i), measured,
+        NoiseModel::diagonal((VecX(6) << 0.01, 0.01, 0.01, 0.05, 0.05, 0.05).finished()));
+  }
+  if (with_prior) {
+    const NavState x0 = traj.at(0.0).state;
+    Mat15 cov = Mat15::Zero();
+    cov.diagonal() << Vec3::Constant(1e-6), Vec3::Constant(1e-6), Vec3::Constant(1e-4),
+        Vec3::Constant(1e-4), Vec3::Constant(1e-2);
+    c.graph.emplace<StatePriorFactor>(X(0), V(0), B(0), x0.pose(), x0.velocity(), ImuBias(), cov);
+  }
+  for (int i = 0; i + 1 < keyframes; ++i) {
+    PreintegratedImu pim(o.params);
+    for (int k = 100 * i; k < 100 * (i + 1); ++k) {
+      pim.integrate(imu.samples[k].omega_b, imu.samples[k].acc_b, 0.005);
+    }
+    c.graph.emplace<ImuFactor>(X(i), V(i), X(i + 1), V(i + 1), B(i), pim);
+    c.graph.emplace<BiasRandomWalkFactor>(B(i), B(i + 1), 0.5, o.params);
+  }
+  return c;
+}
+
+// An independent reference: dense Gauss-Newton with central-difference Jacobians of each
+// factor's whitened residual, taken through Values::retractInPlace.
+Values denseReference(const FactorGraph& g, Values x) {
+  std::vector<Key> keys;
+  std::map<Key, int> off;
+  int n = 0;
+  x.forEachKey([&](Key k) {
+    keys.push_back(k);
+    off[k] = n;
+    n += x.dim(k);
+  });
+  for (int it = 0; it < 50; ++it) {
+    MatX H = MatX::Zero(n, n);
+    VecX grad = VecX::Zero(n);
+    for (const auto& f : g.factors()) {
+      const VecX r = f->linearize(x);
+      MatX J = MatX::Zero(r.size(), n);
+      for (Key k : f->keys()) {
+        for (int d = 0; d < x.dim(k); ++d) {
+          const double h = 1e-6;
+          VecX e = VecX::Zero(x.dim(k));
+          e[d] = h;
+          Values xp = x, xm = x;
+          xp.retractInPlace(k, e);
+          xm.retractInPlace(k, -e);
+          J.col(off[k] + d) = (f->linearize(xp) - f->linearize(xm)) / (2 * h);
+        }
+      }
+      H += J.transpose() * J;
+      grad += J.transpose() * r;
+    }
+    const VecX delta = H.ldlt().solve(-grad);
+    for (Key k : keys) x.retractInPlace(k, delta.segment(off[k], x.dim(k)));
+    if (delta.cwiseAbs().maxCoeff() < 1e-11) break;
+  }
+  return x;
+}
+
+double maxDifference(const Values& a, const Values& b) {
+  double m = 0.0;
+  a.forEachKey([&](Key k) { m = std::max(m, a.localCoordinates(k, b).cwiseAbs().maxCoeff()); });
+  return m;
+}
+
+TEST(BatchSolver, ImuChainReachesTheDenseReferenceOptimum) {
+  Chain c = imuChain(8, true);
+  const Values reference = denseReference(c.graph, c.initial);
+  for (auto method :
+       {BatchParams::Method::kGaussNewton, BatchParams::Method::kLevenbergMarquardt}) {
+    Values x = c.initial;
+    BatchParams p;
+    p.method = method;
+    const BatchSummary s = optimize(c.graph, x, p);
+    std::cout << s.report();
+    EXPECT_EQ(s.termination, SolverTermination::kConverged) << s.report();
+    EXPECT_LT(s.final_cost, s.initial_cost);
+    EXPECT_NEAR(s.final_cost, c.graph.error(reference), 1e-9 * s.final_cost);
+    EXPECT_LT(maxDifference(x, reference), 1e-6);
+    // And the estimate is near the truth (the measurements are noisy but informative).
+    EXPECT_LT(x.localCoordinates(X(7), c.truth).norm(), 0.2);
+  }
+}
+
+TEST(BatchSolver, ReportsAnUnconstrainedVariableByName) {
+  Chain c = imuChain(3, false);
+  // Without the state prior, velocities and biases are still tied by IMU factors, but drop
+  // the pose priors too: absolute position and yaw are then free.
+  FactorGraph g;
+  for (const auto& f : c.graph.factors()) {
+    if (!dynamic_cast<const PriorFactor<Pose3>*>(f.get())) g.add(f);
+  }
+  for (auto method :
+       {BatchParams::Method::kGaussNewton, BatchParams::Method::kLevenbergMarquardt}) {
+    Values x = c.initial;
+    BatchParams p;
+    p.method = method;
+    const BatchSummary s = optimize(g, x, p);
+    EXPECT_EQ(s.termination, SolverTermination::kRankDeficient) << s.report();
+    EXPECT_NE(s.message.find("is not constrained"), std::string::npos) << s.message;
+    EXPECT_FALSE(s.usable());
+    EXPECT_TRUE(x.at<Pose3>(X(0)).translation().allFinite());
+  }
+}
+
+TEST(BatchSolver, ReportsANonFiniteFactor) {
+  FactorGraph g;
+  g.emplace<PriorFactor<Vec3>>(V(0), Vec3(0.0, std::nan(""), 0.0), NoiseModel::isotropic(3, 1.0));
+  Values x;
+  x.insert(V(0), Vec3(1, 2, 3));
+  const BatchSummary s = optimize(g, x);
+  EXPECT_EQ(s.termination, SolverTermination::kNonFinite);
+  EXPECT_NE(s.message.find("v0"), std::string::npos) << s.message;
+  EXPECT_EQ(x.at<Vec3>(V(0)), Vec3(1, 2, 3));
+}
+
+TEST(BatchSolver, LinearProblemConvergesInOneGaussNewtonStep) {
+  FactorGraph g;
+  g.emplace<PriorFactor<Vec3>>(V(0), Vec3(1, 2, 3), NoiseModel::isotropic(3, 0.1));
+  g.emplace<PriorFactor<Vec3>>(V(0), Vec3(3, 2, 1), NoiseModel::isotropic(3, 0.1));
+  Values x;
+  x.insert(V(0), Vec3(10, 10, 10));
+  BatchParams p;
+  p.method = BatchParams::Method::kGaussNewton;
+  const BatchSummary s = optimize(g, x, p);
+  EXPECT_EQ(s.termination, SolverTermination::kConverged);
+  EXPECT_LT((x.at<Vec3>(V(0)) - Vec3(2, 2, 2)).norm(), 1e-12);
+  EXPECT_LE(s.iterations, 2);
+}
+
+}  // namespace
+}  // namespace mvio
