@@ -43,16 +43,17 @@ int runPreintegrate(const PreintegrateOptions& o) {
   }
   ImuParams params;
   params.gravity_w = toVec3(o.gravity);
-  const std::optional<std::string> yaml = sensorYamlBeside(o.imu_path);
-  std::string noise_source = "command line";
+  std::string gyro_source = "--gyro-noise", acc_source = "--acc-noise";
   if (!o.gyro_noise || !o.acc_noise) {
+    const std::optional<std::string> yaml = sensorYamlBeside(o.imu_path);
     if (!yaml) {
       throw InputError(o.imu_path, 0, "",
                        "no sensor.yaml beside the IMU file to take noise densities from; "
                        "give --gyro-noise and --acc-noise");
     }
     params = readImuSensorYaml(*yaml, params);
-    noise_source = *yaml;
+    if (!o.gyro_noise) gyro_source = *yaml;
+    if (!o.acc_noise) acc_source = *yaml;
   }
   if (o.gyro_noise) params.gyro_noise_density = *o.gyro_noise;
   if (o.acc_noise) params.accel_noise_density = *o.acc_noise;
@@ -96,7 +97,8 @@ int runPreintegrate(const PreintegrateOptions& o) {
   j["gravity"] = o.gravity;
   j["gyro_noise_density"] = params.gyro_noise_density;
   j["accel_noise_density"] = params.accel_noise_density;
-  j["noise_source"] = noise_source;
+  j["gyro_noise_source"] = gyro_source;
+  j["accel_noise_source"] = acc_source;
   std::cout << j.dump(2) << '\n';
   return 0;
 }

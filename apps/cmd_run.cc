@@ -30,7 +30,9 @@ int runSimulated(const RunOptions& o) {
   so.duration_s = o.duration_s;
   so.seed = o.seed;
   so.add_noise = true;
-  so.bias_random_walk = true;
+  // Constant biases: Sigma_ij models the white noise only; a bias drifting inside the
+  // interval is the bias random-walk factor's business and would inflate the NEES.
+  so.bias_random_walk = false;
   // The paper's simulation noise (Knowl 10).
   so.params.gyro_noise_density = 0.0007;
   so.params.accel_noise_density = 0.019;
@@ -49,7 +51,7 @@ int runSimulated(const RunOptions& o) {
   }
   fmt::print(
       "mvio run: built-in simulation, {:.0f} s of IMU at {:.0f} Hz (circle trajectory, "
-      "paper noise), keyframes every {:.2f} s\n",
+      "paper noise, constant bias), keyframes every {:.2f} s\n",
       o.duration_s, o.imu_rate_hz, o.keyframe_interval_s);
   fmt::print(
       "Each interval is preintegrated at the true bias of keyframe i, predicted from the "
@@ -68,7 +70,7 @@ int runSimulated(const RunOptions& o) {
     const double ti = nsToSeconds(imu.samples[i].t_ns), tj = nsToSeconds(imu.samples[j].t_ns);
     const NavState x_i = trajectory.at(ti).state;
     const NavState x_j = trajectory.at(tj).state;
-    PreintegratedImu pim(so.params, imu.true_bias[i]);
+    PreintegratedImu pim(so.params, so.initial_bias);
     const auto start = std::chrono::steady_clock::now();
     for (std::size_t k = i; k < j; ++k) {
       pim.integrate(imu.samples[k].omega_b, imu.samples[k].acc_b,
@@ -78,12 +80,12 @@ int runSimulated(const RunOptions& o) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     steps += j - i;
 
-    const NavState pred = pim.predict(x_i, imu.true_bias[i]);
+    const NavState pred = pim.predict(x_i, so.initial_bias);
     const double pos_err = (pred.position() - x_j.position()).norm();
     const double vel_err = (pred.velocity() - x_j.velocity()).norm();
     const double rot_err = x_j.rotation().local(pred.rotation()).norm();
     const Vec9 r =
-        pim.residual(x_i.pose(), x_i.velocity(), x_j.pose(), x_j.velocity(), imu.true_bias[i]);
+        pim.residual(x_i.pose(), x_i.velocity(), x_j.pose(), x_j.velocity(), so.initial_bias);
     const double nees = r.dot(pim.covariance().ldlt().solve(r));
     nees_sum += nees;
     pos_sq += pos_err * pos_err;

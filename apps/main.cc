@@ -15,8 +15,13 @@ int main(int argc, char** argv) {
   mvio::app::addPreintegrateCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
+  } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);  // prints the message
+    return 2;     // bad command-line input, like any other bad input
   } catch (const mvio::InputError& e) {
     std::cerr << "mvio: error: " << e.what() << '\n';
     return 2;

@@ -1,10 +1,28 @@
+#include <fmt/format.h>
+
+#include <mvio/core/error.h>
 #include <mvio/factors/imu_factor.h>
 
 namespace mvio {
 
+namespace {
+
+// With one held sample dp = dv dt / 2 exactly, so Sigma_ij has rank 6: refuse it clearly.
+const PreintegratedImu& checkedForFactor(const PreintegratedImu& pim) {
+  if (pim.numSamples() < 2) {
+    throw InputError("ImuFactor", 0, "",
+                     fmt::format("a preintegrated IMU factor needs at least 2 IMU samples between "
+                                 "the keyframes, got {} (one sample gives a singular covariance)",
+                                 pim.numSamples()));
+  }
+  return pim;
+}
+
+}  // namespace
+
 ImuFactor::ImuFactor(Key pose_i, Key vel_i, Key pose_j, Key vel_j, Key bias_i, PreintegratedImu pim)
     : TypedFactor({pose_i, vel_i, pose_j, vel_j, bias_i},
-                  NoiseModel::fromCovariance(pim.covariance())),
+                  NoiseModel::fromCovariance(checkedForFactor(pim).covariance())),
       pim_(std::move(pim)) {}
 
 BiasRandomWalkFactor::BiasRandomWalkFactor(Key bias_i, Key bias_j, double dt_ij,

@@ -9,8 +9,8 @@ namespace mvio {
 namespace {
 
 // Below this angle the trigonometric coefficients are evaluated by their Taylor series; the
-// first omitted term is then below 1e-17 relative, and the closed forms would lose digits to
-// cancellation.
+// first omitted term is then at most about 2e-16 relative (t^6/5040 for sin t / t), and the
+// closed forms would lose digits to cancellation.
 constexpr double kSmallAngle = 1e-2;
 
 // sin(t)/t, (1 - cos t)/t^2 and (t - sin t)/t^3 for t = |phi|.

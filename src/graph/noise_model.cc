@@ -26,6 +26,9 @@ NoiseModel NoiseModel::fromCovariance(const MatX& covariance) {
               "covariance must be square and non-empty ({}x{})", covariance.rows(),
               covariance.cols());
   MVIO_ASSERT(covariance.allFinite(), "covariance has non-finite entries");
+  const double asym = (covariance - covariance.transpose()).cwiseAbs().maxCoeff();
+  MVIO_ASSERT(asym <= 1e-9 * covariance.cwiseAbs().maxCoeff(),
+              "covariance is not symmetric (max |C - C^T| = {:.3g})", asym);
   // Sigma^-1 = W^T W with W upper triangular: Cholesky of the information, via that of Sigma:
   // Sigma = L L^T  =>  Sigma^-1 = L^-T L^-1, so W = L^-1 (lower) is not upper triangular.
   // Use the reversed-order trick: with P the exchange matrix, P Sigma P = L' L'^T gives

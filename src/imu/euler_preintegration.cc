@@ -69,6 +69,9 @@ EulerPreintegratedImu::EulerPreintegratedImu(const ImuParams& params, const ImuB
 }
 
 void EulerPreintegratedImu::reset(const ImuBias& bias_hat) {
+  if (!bias_hat.vector().allFinite()) {
+    throw InputError("EulerPreintegratedImu", 0, "bias_hat", "the bias is not finite");
+  }
   bias_hat_ = bias_hat;
   dt_ij_ = 0.0;
   theta_.setZero();

@@ -42,16 +42,15 @@ void ImuParams::validateOrThrow(const std::string& source) const {
 
 Mat6 ImuParams::discreteMeasurementCovariance(double dt) const {
   Mat6 S = Mat6::Zero();
-  S.topLeftCorner<3, 3>().diagonal().setConstant(gyro_noise_density * gyro_noise_density / dt);
-  S.bottomRightCorner<3, 3>().diagonal().setConstant(accel_noise_density * accel_noise_density /
-                                                     dt);
+  S.topLeftCorner<3, 3>().diagonal().setConstant(gyroDiscreteVariance(dt));
+  S.bottomRightCorner<3, 3>().diagonal().setConstant(accelDiscreteVariance(dt));
   return S;
 }
 
 Mat6 ImuParams::biasRandomWalkCovariance(double dt_ij) const {
   Mat6 S = Mat6::Zero();
-  S.topLeftCorner<3, 3>().diagonal().setConstant(dt_ij * gyro_random_walk * gyro_random_walk);
-  S.bottomRightCorner<3, 3>().diagonal().setConstant(dt_ij * accel_random_walk * accel_random_walk);
+  S.topLeftCorner<3, 3>().diagonal().setConstant(gyroBiasStepVariance(dt_ij));
+  S.bottomRightCorner<3, 3>().diagonal().setConstant(accelBiasStepVariance(dt_ij));
   return S;
 }
 

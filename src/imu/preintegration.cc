@@ -38,6 +38,10 @@ PreintegratedImu::PreintegratedImu(const ImuParams& params, const ImuBias& bias_
 }
 
 void PreintegratedImu::reset(const ImuBias& bias_hat) {
+  if (!bias_hat.vector().allFinite()) {
+    throw InputError("PreintegratedImu", 0, "bias_hat",
+                     "the bias linearisation point is not finite");
+  }
   bias_hat_ = bias_hat;
   dt_ij_ = 0.0;
   num_samples_ = 0;
@@ -88,9 +92,9 @@ void PreintegratedImu::integrate(const Vec3& omega_b, const Vec3& acc_b, double 
 
     // + B Sigma_eta B^T with B = [Jr dt, 0; 0, dR dt; 0, dR dt^2/2] and Sigma_eta =
     // diag(sg^2, sa^2)/dt. Since dR dR^T = I the accelerometer part is a multiple of I.
-    const double sg2 = params_.gyro_noise_density * params_.gyro_noise_density;
-    const double sa2dt = params_.accel_noise_density * params_.accel_noise_density * dt;
-    cov_.topLeftCorner<3, 3>().noalias() += (sg2 * dt) * (Jr * Jr.transpose());
+    const double gyro_var_dt2 = params_.gyroDiscreteVariance(dt) * dt2;  // (Jr dt) S (Jr dt)^T
+    const double sa2dt = params_.accelDiscreteVariance(dt) * dt2;        // (dR dt) S (dR dt)^T
+    cov_.topLeftCorner<3, 3>().noalias() += gyro_var_dt2 * (Jr * Jr.transpose());
     cov_.block<3, 3>(3, 3).diagonal().array() += sa2dt;
     cov_.block<3, 3>(3, 6).diagonal().array() += 0.5 * dt * sa2dt;
     cov_.block<3, 3>(6, 3).diagonal().array() += 0.5 * dt * sa2dt;

@@ -81,6 +81,7 @@ ImuParams readImuSensorYaml(const std::string& path, const ImuParams& base) {
   } catch (const YAML::Exception& e) {
     throw InputError(path, e.mark.line + 1, "", fmt::format("not valid YAML: {}", e.msg));
   }
+  if (!root.IsMap()) throw InputError(path, 0, "", "expected a YAML map of sensor parameters");
   ImuParams p = base;
   const auto get = [&](const char* key) {
     const YAML::Node n = root[key];

@@ -22,8 +22,8 @@ SimulatedImu simulateImu(const Trajectory& trajectory, const ImuSimOptions& o) {
     const Timestamp t_ns = o.t0_ns + std::llround(static_cast<double>(k) * 1e9 / o.rate_hz);
     if (k > 0 && o.bias_random_walk) {
       const double dt = nsToSeconds(t_ns - out.samples.back().t_ns);
-      bias = ImuBias(bias.gyro() + std::sqrt(dt) * o.params.gyro_random_walk * randn3(),
-                     bias.acc() + std::sqrt(dt) * o.params.accel_random_walk * randn3());
+      bias = ImuBias(bias.gyro() + std::sqrt(o.params.gyroBiasStepVariance(dt)) * randn3(),
+                     bias.acc() + std::sqrt(o.params.accelBiasStepVariance(dt)) * randn3());
     }
     const TrajectorySample s = trajectory.at(nsToSeconds(t_ns - o.t0_ns));
     ImuSample m;
@@ -33,8 +33,8 @@ SimulatedImu simulateImu(const Trajectory& trajectory, const ImuSimOptions& o) {
     if (o.add_noise) {
       // Each reading is held over the interval to the next one: sigma^2 / dt per sample.
       const double dt = 1.0 / o.rate_hz;
-      m.omega_b += o.params.gyro_noise_density / std::sqrt(dt) * randn3();
-      m.acc_b += o.params.accel_noise_density / std::sqrt(dt) * randn3();
+      m.omega_b += std::sqrt(o.params.gyroDiscreteVariance(dt)) * randn3();
+      m.acc_b += std::sqrt(o.params.accelDiscreteVariance(dt)) * randn3();
     }
     out.samples.push_back(m);
     out.true_bias.push_back(bias);

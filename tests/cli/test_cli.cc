@@ -90,7 +90,7 @@ TEST(CliPreintegrate, PrintsTheLibraryResultAsJson) {
     EXPECT_NEAR(j.at("covariance").at(i).get<double>(), pim.covariance()(i / 9, i % 9),
                 1e-12 * pim.covariance().norm());
   }
-  EXPECT_NE(j.at("noise_source").get<std::string>().find("sensor.yaml"), std::string::npos);
+  EXPECT_NE(j.at("gyro_noise_source").get<std::string>().find("sensor.yaml"), std::string::npos);
 }
 
 TEST(CliPreintegrate, NoiseOptionsOverrideTheYaml) {
@@ -98,13 +98,14 @@ TEST(CliPreintegrate, NoiseOptionsOverrideTheYaml) {
   const std::string imu = writeImuFolder(dir, /*with_yaml=*/false);
   const Result missing =
       runCli(fmt::format("preintegrate --imu '{}' --from 0 --to 2000000000", imu));
-  EXPECT_NE(missing.status, 0);
+  EXPECT_EQ(missing.status, 2);
   EXPECT_NE(missing.out.find("no sensor.yaml"), std::string::npos) << missing.out;
   const Result given = runCli(fmt::format(
       "preintegrate --imu '{}' --from 0 --to 2000000000 --gyro-noise 1e-3 --acc-noise 1e-2", imu));
   ASSERT_EQ(given.status, 0) << given.out;
   const auto j = nlohmann::json::parse(given.out);
   EXPECT_DOUBLE_EQ(j.at("gyro_noise_density").get<double>(), 1e-3);
+  EXPECT_EQ(j.at("gyro_noise_source").get<std::string>(), "--gyro-noise");
   EXPECT_EQ(j.at("num_samples").get<int>(), 200);  // t in [1 s, 2 s)
 }
 
@@ -113,15 +114,15 @@ TEST(CliPreintegrate, BadInputGivesAClearErrorAndNonzeroExit) {
   const std::string imu = writeImuFolder(dir);
   // An interval with no samples.
   Result r = runCli(fmt::format("preintegrate --imu '{}' --from 5000000000 --to 6000000000", imu));
-  EXPECT_NE(r.status, 0);
+  EXPECT_EQ(r.status, 2) << r.out;
   EXPECT_NE(r.out.find("no IMU sample in"), std::string::npos) << r.out;
   // T1 past the last sample: the last sample has no interval.
   r = runCli(fmt::format("preintegrate --imu '{}' --from 1000000000 --to 9000000000", imu));
-  EXPECT_NE(r.status, 0);
+  EXPECT_EQ(r.status, 2) << r.out;
   EXPECT_NE(r.out.find("last one"), std::string::npos) << r.out;
   // A reversed interval.
   r = runCli(fmt::format("preintegrate --imu '{}' --from 2 --to 1", imu));
-  EXPECT_NE(r.status, 0);
+  EXPECT_EQ(r.status, 2) << r.out;
   // A malformed row: the message names the file, the line and the field.
   const std::string bad = dir.write(
       "bad/imu0/data.csv", "#t,wx,wy,wz,ax,ay,az\n1000,0,0,0,0,0,9.8\n2000,0,x,0,0,0,9.8\n");
@@ -129,18 +130,24 @@ TEST(CliPreintegrate, BadInputGivesAClearErrorAndNonzeroExit) {
       runCli(fmt::format("preintegrate --imu '{}' --from 0 --to 2000 --gyro-noise 1e-3 "
                          "--acc-noise 1e-2",
                          bad));
-  EXPECT_NE(r.status, 0);
+  EXPECT_EQ(r.status, 2) << r.out;
   EXPECT_NE(r.out.find(bad + ":3: field 'w_y'"), std::string::npos) << r.out;
   // A missing file.
   r = runCli("preintegrate --imu /nonexistent/data.csv --from 0 --to 1");
-  EXPECT_NE(r.status, 0);
+  EXPECT_EQ(r.status, 2) << r.out;
+  // A NaN bias.
+  r = runCli(
+      fmt::format("preintegrate --imu '{}' --from 0 --to 2000000000 --bias-gyro nan,0,0", imu));
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_NE(r.out.find("bias"), std::string::npos) << r.out;
   // A wrong gravity option.
   r = runCli(fmt::format("preintegrate --imu '{}' --from 0 --to 2000000000 --gravity 0,0", imu));
-  EXPECT_NE(r.status, 0);
+  EXPECT_EQ(r.status, 2) << r.out;
 }
 
 TEST(CliRun, BuiltInSimulationIsConsistent) {
-  const Result r = runCli("run --duration 20 --quiet");
+  // 240 intervals: the verdict's 3-sigma band on the mean NEES is +-0.8 (9%).
+  const Result r = runCli("run --duration 120 --quiet");
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_NE(r.out.find("consistent"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("INCONSISTENT"), std::string::npos) << r.out;

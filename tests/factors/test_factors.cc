@@ -3,6 +3,7 @@
 // states (rotations up to ~3 rad, nonzero bias updates), whitening, and zero error at truth.
 #include <gtest/gtest.h>
 
+#include <mvio/core/error.h>
 #include <mvio/factors/imu_factor.h>
 #include <mvio/sim/imu_simulator.h>
 
@@ -150,6 +151,21 @@ TEST(ImuFactor, ZeroErrorAtTheTrueStatesOfAStaticGravityCancellingCase) {
   const Pose3 Tj(SO3::exp(Vec3(0, 0, M_PI / 10)), Vec3(1, 2, 3));
   const Vec9 r = pim.residual(Ti, Vec3::Zero(), Tj, Vec3::Zero(), ImuBias());
   EXPECT_LT(r.norm(), 1e-12);
+}
+
+TEST(ImuFactor, RefusesAnIntervalOfOneSampleWithAClearError) {
+  PreintegratedImu pim(paperNoise());
+  pim.integrate(Vec3(0.1, 0.2, 0.3), Vec3(0.0, 0.0, 9.81), 0.005);
+  try {
+    ImuFactor f(symbol('x', 0), symbol('v', 0), symbol('x', 1), symbol('v', 1), symbol('b', 0),
+                pim);
+    FAIL() << "accepted a singular covariance";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("at least 2 IMU samples"), std::string::npos);
+  }
+  pim.integrate(Vec3(0.1, 0.2, 0.3), Vec3(0.0, 0.0, 9.81), 0.005);
+  EXPECT_NO_THROW(ImuFactor(symbol('x', 0), symbol('v', 0), symbol('x', 1), symbol('v', 1),
+                            symbol('b', 0), pim));
 }
 
 TEST(BiasRandomWalkFactor, ResidualJacobiansAndCovariance) {

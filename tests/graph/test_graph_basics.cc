@@ -53,6 +53,9 @@ TEST(NoiseModel, SqrtInformationOfAFullCovarianceIsUpperTriangular) {
   const double expected = 0.5 * r.dot(cov.ldlt().solve(r));
   EXPECT_NEAR(n.cost(r), expected, 1e-9 * expected);
   EXPECT_THROW(NoiseModel::fromCovariance(-cov), InvariantError);
+  MatX asym = cov;
+  asym(0, 1) += 0.5;
+  EXPECT_THROW(NoiseModel::fromCovariance(asym), InvariantError);
 }
 
 TEST(NoiseModel, DiagonalAndIsotropic) {

@@ -64,12 +64,14 @@ TEST(Preintegration, StartsAtIdentityAndResetRestoresIt) {
 }
 
 TEST(Preintegration, OneAndTwoStepsHaveClosedFormValues) {
-  const Vec3 a(0.1, 0.0, 0.0), w(M_PI / 100.0, 0.0, 0.0);
+  // a not parallel to w, so that dR a != a and a transposed rotation would show.
+  const Vec3 a(0.1, 0.3, -0.2), w(M_PI / 10.0, 0.2, -0.1);
   const double dt = 0.5;
   PreintegratedImu pim(testParams());
   pim.integrate(w, a, dt);
   EXPECT_LT((pim.deltaR() - expMap(w * dt)).norm(), 1e-15);
   EXPECT_LT((pim.deltaV() - a * dt).norm(), 1e-15);
+  ASSERT_GT((expMap(w * dt) * a - a).norm(), 0.01);
   EXPECT_LT((pim.deltaP() - 0.5 * a * dt * dt).norm(), 1e-15);
   EXPECT_DOUBLE_EQ(pim.dt(), 0.5);
   pim.integrate(w, a, dt);
@@ -202,7 +204,11 @@ TEST(Preintegration, ResidualIsZeroAtTheTrueStatesOfANoiseFreeSimulation) {
 // increments; the analytic bias Jacobians (Knowl 4) must match it.
 TEST(Preintegration, BiasJacobiansMatchReintegration) {
   const ImuBias bias_hat(Vec3(0.02, -0.01, 0.03), Vec3(0.1, -0.2, 0.05));
-  const auto s = circleReadings(200.0, 1.5);
+  auto s = circleReadings(200.0, 1.5);
+  testing::Random jitter(5);  // irregular intervals (2.5 to 7.5 ms)
+  for (std::size_t k = 1; k + 1 < s.size(); ++k) {
+    s[k].t_ns += static_cast<Timestamp>(jitter.uniform(-2.5e6, 2.5e6));
+  }
   const PreintegratedImu pim = integrateAll(s, bias_hat);
   const auto deltas = [&](const Vec6& b) -> VecX {
     const PreintegratedImu p = integrateAll(s, ImuBias::fromVector(b));
@@ -247,6 +253,20 @@ TEST(Preintegration, FirstOrderBiasCorrectionErrorFallsQuadratically) {
   EXPECT_LT(err_p.back(), 1e-3 * (again.deltaP() - pim.deltaP()).norm());
 }
 
+TEST(Preintegration, PredictWithAnotherBiasMatchesReintegrationToSecondOrder) {
+  const auto s = circleReadings(200.0, 1.0);
+  const sim::CircleTrajectory traj;
+  const NavState x0 = traj.at(0.0).state;
+  const PreintegratedImu pim = integrateAll(s, ImuBias());
+  const ImuBias b(Vec3(2e-3, -1e-3, 1.5e-3), Vec3(0.02, -0.01, 0.015));
+  const NavState corrected = pim.predict(x0, b);
+  const NavState again = integrateAll(s, b).predict(x0, b);
+  const NavState uncorrected = pim.predict(x0, ImuBias());
+  // The first-order correction removes nearly all of the effect of the bias change.
+  EXPECT_LT(again.local(corrected).norm(), 1e-3 * again.local(uncorrected).norm());
+  EXPECT_GT(again.local(uncorrected).norm(), 1e-3);
+}
+
 TEST(Preintegration, PredictChainsAcrossIntervals) {
   // Predicting 0 -> 1 s -> 2 s equals predicting 0 -> 2 s (noise-free, same bias).
   const ImuBias bias(Vec3(0.01, 0.0, -0.01), Vec3(0.05, 0.0, 0.02));
@@ -287,6 +307,13 @@ TEST(Preintegration, RefusesBadReadingsAndKeepsItsState) {
   EXPECT_EQ(pim.numSamples(), 1);
   EXPECT_EQ(pim.covariance(), cov);
   EXPECT_EQ(pim.deltaV(), dv);
+}
+
+TEST(Preintegration, RefusesANonFiniteBias) {
+  const ImuBias nan_bias(Vec3(std::nan(""), 0, 0), Vec3::Zero());
+  EXPECT_THROW(PreintegratedImu(testParams(), nan_bias), InputError);
+  PreintegratedImu pim(testParams());
+  EXPECT_THROW(pim.reset(nan_bias), InputError);
 }
 
 TEST(ImuParams, ValidationSaysWhatIsWrong) {

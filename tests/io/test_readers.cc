@@ -114,6 +114,34 @@ TEST(EurocGroundTruth, ReadsStatesAndChecksQuaternions) {
   }
 }
 
+TEST(EurocGroundTruth, MalformedRowsNameLineAndField) {
+  testing::TempDir dir;
+  const std::string good = "1000,1,2,3,1,0,0,0,0.1,0.2,0.3,0.01,0.02,0.03,0.1,0.2,0.3\n";
+  const std::string truncated = dir.write("t.csv", good + "2000,1,2,3,1,0,0,0,0.1\n");
+  try {
+    readEurocGroundTruth(truncated);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.line(), 2u);
+    EXPECT_NE(std::string(e.what()).find("expected 17"), std::string::npos) << e.what();
+  }
+  const std::string nan = dir.write("n.csv", good + "2000,1,2,3,1,0,0,0,0.1,nan,0.3,0,0,0,0,0,0\n");
+  try {
+    readEurocGroundTruth(nan);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.line(), 2u);
+    EXPECT_EQ(e.field(), "v_y");
+  }
+  const std::string back = dir.write("b.csv", good + good);
+  try {
+    readEurocGroundTruth(back);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "timestamp");
+  }
+}
+
 TEST(ImuSensorYaml, ReadsEurocFileWithItsOpenCvDirective) {
   testing::TempDir dir;
   const std::string f = dir.write("sensor.yaml",
@@ -154,6 +182,13 @@ TEST(ImuSensorYaml, MissingOrBadKeysNameTheKey) {
   }
   const std::string text = dir.write("c.yaml", "gyroscope_noise_density: [1, 2\n");
   EXPECT_THROW(readImuSensorYaml(text), InputError);
+  const std::string scalar = dir.write("e.yaml", "just a string\n");
+  try {
+    readImuSensorYaml(scalar);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.source(), scalar);
+  }
   const std::string word = dir.write("d.yaml",
                                      "gyroscope_noise_density: lots\n"
                                      "gyroscope_random_walk: 1e-5\n"

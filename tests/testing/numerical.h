@@ -28,8 +28,10 @@ MatX numericalJacobian(F&& f, const X& x, double h = 1e-5) {
   return J;
 }
 
-/// ||A - N||_F <= rel * max(||N||_F, floor). The floor turns the test into an absolute one
-/// (rel * floor) for blocks that are zero or tiny.
+/// Block by block (3x3 blocks when both sizes are multiples of 3, else the whole matrix):
+/// ||A_b - N_b||_F <= rel * max(||N_b||_F, floor). Each block is held to its own scale, so a
+/// large block (a translation lever arm) cannot hide an error in a small one; the floor
+/// makes the check absolute (rel * floor) for blocks that are zero or tiny.
 inline ::testing::AssertionResult jacobianNear(const MatX& analytic, const MatX& numeric,
                                                double rel = 1e-6, double floor = 1e-2) {
   if (analytic.rows() != numeric.rows() || analytic.cols() != numeric.cols()) {
@@ -37,12 +39,23 @@ inline ::testing::AssertionResult jacobianNear(const MatX& analytic, const MatX&
                                          << " vs " << numeric.rows() << "x" << numeric.cols();
   }
   if (!analytic.allFinite()) return ::testing::AssertionFailure() << "non-finite Jacobian";
-  const double err = (analytic - numeric).norm();
-  const double tol = rel * std::max(numeric.norm(), floor);
-  if (err <= tol) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << "|A - N| = " << err << " > " << tol << "\nanalytic:\n"
-                                       << analytic << "\nnumeric:\n"
-                                       << numeric;
+  const bool blocks = analytic.rows() % 3 == 0 && analytic.cols() % 3 == 0;
+  const Eigen::Index br = blocks ? 3 : analytic.rows(), bc = blocks ? 3 : analytic.cols();
+  for (Eigen::Index r = 0; r < analytic.rows(); r += br) {
+    for (Eigen::Index c = 0; c < analytic.cols(); c += bc) {
+      const MatX a = analytic.block(r, c, br, bc), n = numeric.block(r, c, br, bc);
+      const double err = (a - n).norm();
+      const double tol = rel * std::max(n.norm(), floor);
+      if (err > tol) {
+        return ::testing::AssertionFailure()
+               << "block at (" << r << ", " << c << "): |A - N| = " << err << " > " << tol
+               << "\nanalytic:\n"
+               << analytic << "\nnumeric:\n"
+               << numeric;
+      }
+    }
+  }
+  return ::testing::AssertionSuccess();
 }
 
 /// A seeded generator for random fixtures.

@@ -10,6 +10,7 @@ namespace mvio {
 /// preintegrated covariance Sigma_ij.
 class ImuFactor : public TypedFactor<ImuFactor, 9, Pose3, Vec3, Pose3, Vec3, ImuBias> {
  public:
+  /// InputError if `pim` holds fewer than 2 samples (its covariance is then singular).
   ImuFactor(Key pose_i, Key vel_i, Key pose_j, Key vel_j, Key bias_i, PreintegratedImu pim);
 
   const PreintegratedImu& preintegrated() const { return pim_; }

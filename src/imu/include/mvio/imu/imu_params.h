@@ -27,6 +27,18 @@ struct ImuParams {
 
   /// Sigma_eta of Knowl 3 for one sample held over dt: diag(sigma_g^2 I, sigma_a^2 I) / dt.
   Mat6 discreteMeasurementCovariance(double dt) const;
+  /// Its diagonal entries: per-axis variance of one held gyro / accelerometer sample.
+  double gyroDiscreteVariance(double dt) const {
+    return gyro_noise_density * gyro_noise_density / dt;
+  }
+  double accelDiscreteVariance(double dt) const {
+    return accel_noise_density * accel_noise_density / dt;
+  }
+  /// Per-axis variance of the gyro / accelerometer bias change over dt (random walk).
+  double gyroBiasStepVariance(double dt) const { return dt * gyro_random_walk * gyro_random_walk; }
+  double accelBiasStepVariance(double dt) const {
+    return dt * accel_random_walk * accel_random_walk;
+  }
   /// Covariance of the bias change over dt_ij (Knowl 7, item 3): dt_ij diag(sigma_bg^2 I,
   /// sigma_ba^2 I), order [b_g, b_a].
   Mat6 biasRandomWalkCovariance(double dt_ij) const;
