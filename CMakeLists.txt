@@ -20,6 +20,10 @@ find_package(fmt REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# SuiteSparse's CCOLAMD (constrained fill-reducing ordering for iSAM2); Debian ships no CMake
+# config for it.
+find_library(CCOLAMD_LIBRARY ccolamd REQUIRED)
+find_path(SUITESPARSE_INCLUDE_DIR ccolamd.h PATH_SUFFIXES suitesparse REQUIRED)
 
 include(cmake/MvioModule.cmake)
 

@@ -13,6 +13,10 @@ void FactorGraph::remove(std::size_t i) {
   factors_[i].reset();
 }
 
+void FactorGraph::truncate(std::size_t n) {
+  if (n < factors_.size()) factors_.resize(n);
+}
+
 double FactorGraph::error(const Values& x) const {
   double e = 0.0;
   for (const auto& f : factors_) {

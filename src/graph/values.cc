@@ -18,6 +18,15 @@ void Values::erase(Key key) {
   MVIO_ASSERT(map_.erase(key) == 1, "no variable {} to erase", keyToString(key));
 }
 
+void Values::copyEntry(Key key, const Values& from) { map_[key] = from.entry(key).clone(); }
+
+void Values::insertAll(const Values& other) {
+  for (const auto& [k, v] : other.map_) {
+    const bool inserted = map_.emplace(k, v->clone()).second;
+    MVIO_ASSERT(inserted, "variable {} already exists", keyToString(k));
+  }
+}
+
 const Values::Concept& Values::entry(Key key) const {
   auto it = map_.find(key);
   MVIO_ASSERT(it != map_.end(), "no variable {}", keyToString(key));

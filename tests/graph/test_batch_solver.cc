@@ -9,67 +9,27 @@
 #include <mvio/graph/batch_solver.h>
 #include <mvio/sim/imu_simulator.h>
 
+#include "testing/imu_chain.h"
 #include "testing/numerical.h"
 
 namespace mvio {
 namespace {
 
-Key X(int i) { return symbol('x', i); }
-Key V(int i) { return symbol('v', i); }
-Key B(int i) { return symbol('b', i); }
+using testing::B;
+using testing::V;
+using testing::X;
 
 struct Chain {
   FactorGraph graph;
   Values truth, initial;
 };
 
-// Keyframes every 0.5 s on the circle, noisy IMU with the paper's noise, a prior on the
-// first state, and noisy pose priors on every keyframe standing in for vision.
 Chain imuChain(int keyframes, bool with_prior) {
-  sim::ImuSimOptions o;
-  o.rate_hz = 200.0;
-  o.duration_s = 0.5 * (keyframes - 1);
-  o.params.gyro_noise_density = 0.0007;
-  o.params.accel_noise_density = 0.019;
-  o.params.gyro_random_walk = 0.0004;
-  o.params.accel_random_walk = 0.012;
-  o.add_noise = true;
-  o.initial_bias = ImuBias(Vec3(0.003, -0.002, 0.001), Vec3(0.05, 0.02, -0.03));
-  const sim::CircleTrajectory traj;
-  const auto imu = sim::simulateImu(traj, o);
-  testing::Random rng(17);
-  Chain c;
-  for (int i = 0; i < keyframes; ++i) {
-    const NavState x = traj.at(0.5 * i).state;
-    c.truth.insert(X(i), x.pose());
-    c.truth.insert(V(i), x.velocity());
-    c.truth.insert(B(i), o.initial_bias);
-    const Vec6 d = (Vec6() << rng.normal3(0.02), rng.normal3(0.1)).finished();
-    c.initial.insert(X(i), x.pose().retract(d));
-    c.initial.insert(V(i), Vec3(x.velocity() + rng.normal3(0.1)));
-    c.initial.insert(B(i), ImuBias());
-    const Pose3 measured =
-        x.pose().retract((Vec6() << rng.normal3(0.01), rng.normal3(0.05)).finished());
-    c.graph.emplace<PriorFactor<Pose3>>(
-        X(i), measured,
-        NoiseModel::diagonal((VecX(6) << 0.01, 0.01, 0.01, 0.05, 0.05, 0.05).finished()));
-  }
-  if (with_prior) {
-    const NavState x0 = traj.at(0.0).state;
-    Mat15 cov = Mat15::Zero();
-    cov.diagonal() << Vec3::Constant(1e-6), Vec3::Constant(1e-6), Vec3::Constant(1e-4),
-        Vec3::Constant(1e-4), Vec3::Constant(1e-2);
-    c.graph.emplace<StatePriorFactor>(X(0), V(0), B(0), x0.pose(), x0.velocity(), ImuBias(), cov);
-  }
-  for (int i = 0; i + 1 < keyframes; ++i) {
-    PreintegratedImu pim(o.params);
-    for (int k = 100 * i; k < 100 * (i + 1); ++k) {
-      pim.integrate(imu.samples[k].omega_b, imu.samples[k].acc_b, 0.005);
-    }
-    c.graph.emplace<ImuFactor>(X(i), V(i), X(i + 1), V(i + 1), B(i), pim);
-    c.graph.emplace<BiasRandomWalkFactor>(B(i), B(i + 1), 0.5, o.params);
-  }
-  return c;
+  testing::ChainOptions o;
+  o.keyframes = keyframes;
+  o.state_prior = with_prior;
+  const testing::ImuChain c = testing::makeImuChain(o);
+  return {c.allFactors(), c.truth, c.allInitial()};
 }
 
 // An independent reference: dense Gauss-Newton with central-difference Jacobians of each

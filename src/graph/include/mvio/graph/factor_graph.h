@@ -20,6 +20,8 @@ class FactorGraph {
   }
   /// Empties slot i (its index is not reused).
   void remove(std::size_t i);
+  /// Drops the slots from n on (to undo additions).
+  void truncate(std::size_t n);
 
   /// Slots, including empty ones (nullptr).
   const std::vector<FactorPtr>& factors() const { return factors_; }

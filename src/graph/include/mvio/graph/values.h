@@ -42,6 +42,10 @@ class Values {
   bool exists(Key key) const { return map_.count(key) > 0; }
   std::size_t size() const { return map_.size(); }
   void erase(Key key);
+  /// Sets this set's entry `key` to a copy of `from`'s (inserting it if absent).
+  void copyEntry(Key key, const Values& from);
+  /// Inserts every variable of `other` (InvariantError if one exists already).
+  void insertAll(const Values& other);
   /// Tangent dimension of a variable.
   int dim(Key key) const { return entry(key).dim(); }
 

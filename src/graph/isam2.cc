@@ -1,0 +1,697 @@
+#include <algorithm>
+#include <cmath>
+#include <unordered_set>
+
+#include <fmt/format.h>
+#include <Eigen/Cholesky>
+
+extern "C" {
+#include <ccolamd.h>
+}
+
+#include <mvio/graph/isam2.h>
+
+namespace mvio {
+
+/// A Gaussian factor in information form over `keys`: 0.5 d^T H d - g^T d (+ const),
+/// blocks in the order of `keys`.
+struct Isam2::HessianFactor {
+  std::vector<Key> keys;
+  std::vector<int> dims;
+  MatX H;
+  VecX g;
+};
+
+namespace isam2_detail {
+
+/// p(x | parents): R x + S x_parents = d.
+struct Conditional {
+  Key key;
+  MatX R;                    // dim x dim, upper triangular
+  std::vector<Key> parents;  // in elimination order
+  std::vector<int> parent_dims;
+  MatX S;  // dim x sum(parent_dims)
+  VecX d;  // R x + S x_parents = d
+};
+
+}  // namespace isam2_detail
+using isam2_detail::Conditional;
+
+struct Isam2::Clique {
+  std::vector<Conditional> conditionals;  // frontals in elimination order
+  std::vector<Key> separator;             // in elimination order
+  Clique* parent = nullptr;
+  std::vector<std::shared_ptr<Clique>> children;
+  std::shared_ptr<const HessianFactor> marginal;  // on the separator
+  bool fresh = false;                             // re-eliminated in the current update
+};
+
+namespace {
+
+using HessianFactor = Isam2::HessianFactor;
+using Clique = Isam2::Clique;
+
+double infNorm(const VecX& v) { return v.size() ? v.cwiseAbs().maxCoeff() : 0.0; }
+
+// Adds `f` into the dense system (H, g) whose blocks are at `offset` of each key.
+void scatter(const HessianFactor& f, const std::unordered_map<Key, int>& offset, MatX* H, VecX* g) {
+  std::vector<int> fo(f.keys.size());
+  int acc = 0;
+  for (std::size_t a = 0; a < f.keys.size(); ++a) {
+    fo[a] = acc;
+    acc += f.dims[a];
+  }
+  for (std::size_t a = 0; a < f.keys.size(); ++a) {
+    const int oa = offset.at(f.keys[a]);
+    g->segment(oa, f.dims[a]) += f.g.segment(fo[a], f.dims[a]);
+    for (std::size_t b = 0; b < f.keys.size(); ++b) {
+      H->block(oa, offset.at(f.keys[b]), f.dims[a], f.dims[b]) +=
+          f.H.block(fo[a], fo[b], f.dims[a], f.dims[b]);
+    }
+  }
+}
+
+}  // namespace
+
+/// The result of eliminating the top: the new cliques, not yet in the tree.
+struct Isam2::Elimination {
+  std::vector<std::shared_ptr<Clique>> roots;
+  std::unordered_map<Key, Clique*> clique_of;
+  int cliques = 0;
+};
+
+const char* toString(Isam2Status s) {
+  switch (s) {
+    case Isam2Status::kOk:
+      return "ok";
+    case Isam2Status::kRankDeficient:
+      return "rank deficient";
+    case Isam2Status::kNonFinite:
+      return "non-finite";
+    case Isam2Status::kInvalidInput:
+      return "invalid input";
+  }
+  return "unknown";
+}
+
+Isam2::Isam2(const Isam2Params& params) : params_(params) {
+  MVIO_ASSERT(params_.relinearize_skip >= 1, "relinearize_skip must be >= 1");
+}
+Isam2::~Isam2() = default;
+
+VecX Isam2::delta(Key key) const {
+  auto it = delta_.find(key);
+  MVIO_ASSERT(it != delta_.end(), "no variable {}", keyToString(key));
+  return it->second;
+}
+
+Values Isam2::calculateEstimate() const {
+  Values x = theta_;
+  for (const auto& [k, d] : delta_) x.retractInPlace(k, d);
+  return x;
+}
+
+std::size_t Isam2::numCliques() const {
+  std::size_t n = 0;
+  std::vector<const Clique*> stack;
+  for (const auto& r : roots_) stack.push_back(r.get());
+  while (!stack.empty()) {
+    const Clique* c = stack.back();
+    stack.pop_back();
+    ++n;
+    for (const auto& ch : c->children) stack.push_back(ch.get());
+  }
+  return n;
+}
+
+bool Isam2::linearizeFactor(std::size_t i, std::string* why) {
+  const auto& f = graph_.factors()[i];
+  std::vector<MatX> J;
+  const VecX r = f->linearize(theta_, &J);
+  bool finite = r.allFinite();
+  for (const MatX& b : J) finite = finite && b.allFinite();
+  if (!finite) {
+    std::string keys;
+    for (Key k : f->keys()) keys += (keys.empty() ? "" : ", ") + keyToString(k);
+    *why = fmt::format("factor {} on ({}) is not finite at the linearisation point", i, keys);
+    return false;
+  }
+  auto h = std::make_shared<HessianFactor>();
+  h->keys = f->keys();
+  int n = 0;
+  for (const MatX& b : J) {
+    h->dims.push_back(static_cast<int>(b.cols()));
+    n += static_cast<int>(b.cols());
+  }
+  MatX A(r.size(), n);
+  int c = 0;
+  for (const MatX& b : J) {
+    A.middleCols(c, b.cols()) = b;
+    c += static_cast<int>(b.cols());
+  }
+  h->H.noalias() = A.transpose() * A;
+  h->g.noalias() = -(A.transpose() * r);
+  linear_[i] = std::move(h);
+  return true;
+}
+
+// The cliques that contain `key` (frontal or separator) form a subtree rooted at the clique
+// where it is frontal (running intersection): walk down it.
+void Isam2::markCliquesContaining(Key key, Clique* c, std::vector<Clique*>* out) const {
+  out->push_back(c);
+  for (const auto& ch : c->children) {
+    if (std::find(ch->separator.begin(), ch->separator.end(), key) != ch->separator.end()) {
+      markCliquesContaining(key, ch.get(), out);
+    }
+  }
+}
+
+namespace {
+
+// CCOLAMD on the variable-factor incidence of the top: a fill-reducing order in which the
+// constrained variables come last.
+std::vector<Key> constrainedOrdering(const std::vector<Key>& vars,
+                                     const std::vector<std::shared_ptr<const HessianFactor>>& fs,
+                                     const std::unordered_set<Key>& last) {
+  const int n_col = static_cast<int>(vars.size());
+  if (n_col <= 1) return vars;
+  std::unordered_map<Key, int> col;
+  for (int c = 0; c < n_col; ++c) col[vars[c]] = c;
+  std::vector<std::vector<int>> rows(n_col);
+  int nnz = 0;
+  for (std::size_t r = 0; r < fs.size(); ++r) {
+    for (Key k : fs[r]->keys) {
+      rows[col.at(k)].push_back(static_cast<int>(r));
+      ++nnz;
+    }
+  }
+  const int n_row = static_cast<int>(fs.size());
+  const std::size_t alen = ccolamd_recommended(nnz, n_row, n_col);
+  std::vector<int> A(std::max<std::size_t>(alen, 1)), p(n_col + 1), cmember(n_col);
+  int at = 0;
+  for (int c = 0; c < n_col; ++c) {
+    p[c] = at;
+    for (int r : rows[c]) A[at++] = r;
+    cmember[c] = last.count(vars[c]) ? 1 : 0;
+  }
+  p[n_col] = at;
+  double knobs[CCOLAMD_KNOBS];
+  int stats[CCOLAMD_STATS];
+  ccolamd_set_defaults(knobs);
+  if (!ccolamd(n_row, n_col, static_cast<int>(A.size()), A.data(), p.data(), knobs, stats,
+               cmember.data())) {
+    // Not expected; fall back to the given order with the constrained variables last.
+    std::vector<Key> out;
+    for (Key k : vars)
+      if (!last.count(k)) out.push_back(k);
+    for (Key k : vars)
+      if (last.count(k)) out.push_back(k);
+    return out;
+  }
+  std::vector<Key> out(n_col);
+  for (int k = 0; k < n_col; ++k) out[k] = vars[p[k]];
+  return out;
+}
+
+struct EliminationInput {
+  const std::vector<Key>* order;
+  const std::unordered_map<Key, int>* dim;
+  const std::vector<std::shared_ptr<const HessianFactor>>* factors;
+  double pivot_tolerance;
+};
+
+}  // namespace
+
+// Bucket elimination in `order`, then assembly of the conditionals into cliques (a variable
+// joins its parent's clique when its separator is exactly that clique's variables).
+static bool eliminate(const EliminationInput& in, Isam2::Elimination* out, std::string* why,
+                      std::unordered_map<Key, int>* position);
+
+Isam2Result Isam2::update(const FactorGraph& new_factors, const Values& new_values,
+                          const std::vector<std::size_t>& remove_indices) {
+  Isam2Result result;
+  const auto fail = [&](Isam2Status s, std::string msg) {
+    result.status = s;
+    result.message = std::move(msg);
+    result.new_factor_indices.clear();
+    return result;
+  };
+
+  // ---- 0. Validate the input before touching anything.
+  std::vector<Key> new_keys;
+  new_values.forEachKey([&](Key k) { new_keys.push_back(k); });
+  for (Key k : new_keys) {
+    if (theta_.exists(k)) {
+      return fail(Isam2Status::kInvalidInput,
+                  fmt::format("variable {} already exists", keyToString(k)));
+    }
+  }
+  for (const auto& f : new_factors.factors()) {
+    if (!f) continue;
+    for (Key k : f->keys()) {
+      if (!theta_.exists(k) && !new_values.exists(k)) {
+        return fail(
+            Isam2Status::kInvalidInput,
+            fmt::format("a new factor refers to variable {}, which has no value", keyToString(k)));
+      }
+    }
+  }
+  std::unordered_set<std::size_t> removed;
+  for (std::size_t i : remove_indices) {
+    if (i >= graph_.size() || !graph_.factors()[i] || !removed.insert(i).second) {
+      return fail(Isam2Status::kInvalidInput, fmt::format("no factor {} to remove", i));
+    }
+  }
+  if (params_.evaluate_cost) result.cost_before = graph_.error(calculateEstimate());
+
+  // ---- 1-2. Tentative changes, logged so that a failure can undo them.
+  const std::size_t old_num_factors = graph_.size();
+  std::vector<std::pair<Key, VecX>> relinearized;  // key and its delta before
+  Values old_theta;
+  std::vector<std::pair<std::size_t, std::shared_ptr<const HessianFactor>>> old_linear;
+  const auto rollback = [&] {
+    for (const auto& [k, d] : relinearized) {
+      theta_.copyEntry(k, old_theta);
+      delta_[k] = d;
+    }
+    for (auto it = old_linear.rbegin(); it != old_linear.rend(); ++it)
+      linear_[it->first] = it->second;
+    for (Key k : new_keys) {
+      theta_.erase(k);
+      delta_.erase(k);
+    }
+    graph_.truncate(old_num_factors);
+    linear_.resize(old_num_factors);
+  };
+
+  theta_.insertAll(new_values);
+  for (Key k : new_keys) delta_[k] = VecX::Zero(theta_.dim(k));
+  for (const auto& f : new_factors.factors()) {
+    if (!f) continue;
+    result.new_factor_indices.push_back(graph_.add(f));
+    linear_.push_back(nullptr);
+  }
+
+  ++update_count_;
+  std::unordered_set<Key> relin_keys;
+  if (params_.enable_relinearization && update_count_ % params_.relinearize_skip == 0) {
+    for (const auto& [k, d] : delta_) {
+      const double n = infNorm(d);
+      if (n > params_.relinearize_threshold || (params_.relinearize_threshold == 0.0 && n > 0.0)) {
+        relin_keys.insert(k);
+      }
+    }
+    for (Key k : relin_keys) {
+      old_theta.copyEntry(k, theta_);
+      relinearized.emplace_back(k, delta_[k]);
+      theta_.retractInPlace(k, delta_[k]);
+      delta_[k].setZero();
+    }
+  }
+  result.variables_relinearized = static_cast<int>(relin_keys.size());
+  {
+    std::unordered_set<std::size_t> relin_factors;
+    for (Key k : relin_keys) {
+      auto it = factors_of_.find(k);
+      if (it == factors_of_.end()) continue;
+      for (std::size_t i : it->second) {
+        if (!removed.count(i)) relin_factors.insert(i);
+      }
+    }
+    std::string why;
+    for (std::size_t i : relin_factors) {
+      old_linear.emplace_back(i, linear_[i]);
+      if (!linearizeFactor(i, &why)) {
+        rollback();
+        return fail(Isam2Status::kNonFinite, why);
+      }
+    }
+    for (std::size_t i : result.new_factor_indices) {
+      if (!linearizeFactor(i, &why)) {
+        rollback();
+        return fail(Isam2Status::kNonFinite, why);
+      }
+    }
+  }
+
+  // ---- 3. The top of the tree: affected cliques, cliques holding relinearised variables,
+  // and their ancestors.
+  std::unordered_set<Key> affected;
+  for (std::size_t i : result.new_factor_indices) {
+    for (Key k : graph_.factors()[i]->keys()) affected.insert(k);
+  }
+  for (std::size_t i : removed) {
+    for (Key k : graph_.factors()[i]->keys()) affected.insert(k);
+  }
+  std::unordered_set<Clique*> top;
+  const auto markUp = [&](Clique* c) {
+    while (c && top.insert(c).second) c = c->parent;
+  };
+  for (Key k : affected) {
+    auto it = clique_of_.find(k);
+    if (it != clique_of_.end()) markUp(it->second);
+  }
+  for (Key k : relin_keys) {
+    auto it = clique_of_.find(k);
+    if (it == clique_of_.end()) continue;
+    std::vector<Clique*> containing;
+    markCliquesContaining(k, it->second, &containing);
+    for (Clique* c : containing) markUp(c);
+  }
+  std::vector<Key> top_vars(new_keys);
+  std::vector<std::shared_ptr<Clique>> orphans;
+  for (Clique* c : top) {
+    for (const auto& cond : c->conditionals) top_vars.push_back(cond.key);
+    for (const auto& ch : c->children) {
+      if (!top.count(ch.get())) orphans.push_back(ch);
+    }
+  }
+  const std::unordered_set<Key> is_top(top_vars.begin(), top_vars.end());
+
+  // ---- 4. Factors of the top: cached linear factors lying wholly in it, and the orphans'
+  // marginals (which already summarise every factor that reaches into an orphan).
+  std::vector<std::shared_ptr<const HessianFactor>> gathered;
+  {
+    std::unordered_set<std::size_t> seen;
+    const auto consider = [&](std::size_t i) {
+      if (removed.count(i) || !seen.insert(i).second) return;
+      for (Key k : graph_.factors()[i]->keys()) {
+        if (!is_top.count(k)) return;
+      }
+      gathered.push_back(linear_[i]);
+    };
+    for (Key k : top_vars) {
+      auto it = factors_of_.find(k);
+      if (it == factors_of_.end()) continue;
+      for (std::size_t i : it->second) consider(i);
+    }
+    for (std::size_t i : result.new_factor_indices) consider(i);
+    for (const auto& o : orphans) gathered.push_back(o->marginal);
+  }
+
+  // ---- 5-6. Constrained ordering and elimination into new cliques.
+  std::unordered_set<Key> last;
+  for (std::size_t i : result.new_factor_indices) {
+    for (Key k : graph_.factors()[i]->keys()) last.insert(k);
+  }
+  const std::vector<Key> order = constrainedOrdering(top_vars, gathered, last);
+  std::unordered_map<Key, int> dim;
+  for (Key k : top_vars) dim[k] = theta_.dim(k);
+  Elimination elim;
+  std::unordered_map<Key, int> position;
+  std::string why;
+  if (!top_vars.empty() &&
+      !eliminate({&order, &dim, &gathered, params_.pivot_tolerance}, &elim, &why, &position)) {
+    rollback();
+    return fail(why.find("not finite") != std::string::npos ? Isam2Status::kNonFinite
+                                                            : Isam2Status::kRankDeficient,
+                why);
+  }
+
+  // ---- Commit: removals, the variable index, the new top in place of the old one.
+  for (std::size_t i : removed) {
+    for (Key k : graph_.factors()[i]->keys()) {
+      auto& v = factors_of_[k];
+      v.erase(std::remove(v.begin(), v.end(), i), v.end());
+    }
+    graph_.remove(i);
+    linear_[i].reset();
+  }
+  for (std::size_t i : result.new_factor_indices) {
+    for (Key k : graph_.factors()[i]->keys()) factors_of_[k].push_back(i);
+  }
+  std::vector<std::shared_ptr<Clique>> roots;
+  for (auto& r : roots_) {
+    if (!top.count(r.get())) roots.push_back(std::move(r));
+  }
+  roots_ = std::move(roots);  // the old top is destroyed here (orphans are held)
+  for (auto& r : elim.roots) roots_.push_back(r);
+  for (const auto& [k, c] : elim.clique_of) clique_of_[k] = c;
+  for (auto& o : orphans) {
+    Key first = o->separator.front();
+    for (Key k : o->separator) {
+      if (position.at(k) < position.at(first)) first = k;
+    }
+    Clique* parent = clique_of_.at(first);
+    o->parent = parent;
+    parent->children.push_back(o);
+  }
+  result.cliques_reeliminated = elim.cliques;
+  result.variables_reeliminated = static_cast<int>(top_vars.size());
+
+  // ---- 7. Partial back-substitution.
+  backSubstitute(&result);
+  if (params_.evaluate_cost) result.cost_after = graph_.error(calculateEstimate());
+  return result;
+}
+
+void Isam2::backSubstitute(Isam2Result* result) {
+  const double thr = params_.wildfire_threshold;
+  std::unordered_set<Key> changed;
+  std::vector<Clique*> stack;
+  for (const auto& r : roots_) stack.push_back(r.get());
+  while (!stack.empty()) {
+    Clique* c = stack.back();
+    stack.pop_back();
+    bool need = c->fresh;
+    for (Key k : c->separator) need = need || changed.count(k);
+    if (!need) continue;
+    c->fresh = false;
+    ++result->cliques_back_substituted;
+    for (auto it = c->conditionals.rbegin(); it != c->conditionals.rend(); ++it) {
+      VecX rhs = it->d;
+      int col = 0;
+      for (std::size_t p = 0; p < it->parents.size(); ++p) {
+        rhs.noalias() -= it->S.middleCols(col, it->parent_dims[p]) * delta_.at(it->parents[p]);
+        col += it->parent_dims[p];
+      }
+      VecX x = it->R.triangularView<Eigen::Upper>().solve(rhs);
+      VecX& old = delta_.at(it->key);
+      const double change = infNorm(x - old);
+      if (change > thr || (thr == 0.0 && change > 0.0)) changed.insert(it->key);
+      old = std::move(x);
+    }
+    for (const auto& ch : c->children) stack.push_back(ch.get());
+  }
+}
+
+namespace {
+
+// The dense square-root system of a clique: R (frontals x frontals, upper) and S
+// (frontals x separator), with the keys in column order.
+struct CliqueSystem {
+  std::vector<Key> frontals;
+  std::vector<int> fdims, sdims;
+  MatX R, S;
+};
+
+CliqueSystem cliqueSystem(const Clique& c) {
+  CliqueSystem cs;
+  std::unordered_map<Key, int> foff, soff;
+  int nf = 0, ns = 0;
+  for (const auto& cond : c.conditionals) {
+    cs.frontals.push_back(cond.key);
+    cs.fdims.push_back(static_cast<int>(cond.R.rows()));
+    foff[cond.key] = nf;
+    nf += static_cast<int>(cond.R.rows());
+  }
+  // The separator dims come from the last conditional's parents (its parents are the
+  // separator exactly).
+  const Conditional& lastc = c.conditionals.back();
+  for (std::size_t p = 0; p < lastc.parents.size(); ++p) {
+    soff[lastc.parents[p]] = ns;
+    cs.sdims.push_back(lastc.parent_dims[p]);
+    ns += lastc.parent_dims[p];
+  }
+  cs.R = MatX::Zero(nf, nf);
+  cs.S = MatX::Zero(nf, ns);
+  for (const auto& cond : c.conditionals) {
+    const int o = foff.at(cond.key);
+    const int d = static_cast<int>(cond.R.rows());
+    cs.R.block(o, o, d, d) = cond.R;
+    int col = 0;
+    for (std::size_t p = 0; p < cond.parents.size(); ++p) {
+      const int pd = cond.parent_dims[p];
+      auto f = foff.find(cond.parents[p]);
+      if (f != foff.end()) {
+        cs.R.block(o, f->second, d, pd) = cond.S.middleCols(col, pd);
+      } else {
+        cs.S.block(o, soff.at(cond.parents[p]), d, pd) = cond.S.middleCols(col, pd);
+      }
+      col += pd;
+    }
+  }
+  return cs;
+}
+
+}  // namespace
+
+MatX Isam2::marginalCovariance(Key key) const {
+  auto it = clique_of_.find(key);
+  MVIO_ASSERT(it != clique_of_.end(), "no variable {}", keyToString(key));
+  std::vector<const Clique*> path;
+  for (const Clique* c = it->second; c; c = c->parent) path.push_back(c);
+  std::reverse(path.begin(), path.end());
+
+  // Joint covariance of the current clique's variables (frontals then separator).
+  std::vector<Key> keys;
+  std::unordered_map<Key, std::pair<int, int>> at;  // key -> (offset, dim)
+  MatX joint;
+  for (const Clique* c : path) {
+    const CliqueSystem cs = cliqueSystem(*c);
+    const int nf = static_cast<int>(cs.R.rows()), ns = static_cast<int>(cs.S.cols());
+    const MatX Rinv = cs.R.triangularView<Eigen::Upper>().solve(MatX::Identity(nf, nf));
+    MatX Sss(ns, ns);
+    std::vector<int> soff;
+    {
+      int o = 0;
+      for (std::size_t a = 0; a < c->separator.size(); ++a) {
+        soff.push_back(o);
+        o += cs.sdims[a];
+      }
+      for (std::size_t a = 0; a < c->separator.size(); ++a) {
+        for (std::size_t b = 0; b < c->separator.size(); ++b) {
+          const auto [oa, da] = at.at(c->separator[a]);
+          const auto [ob, db] = at.at(c->separator[b]);
+          Sss.block(soff[a], soff[b], da, db) = joint.block(oa, ob, da, db);
+        }
+      }
+    }
+    const MatX A = Rinv * cs.S;
+    MatX next(nf + ns, nf + ns);
+    next.topLeftCorner(nf, nf) = Rinv * Rinv.transpose() + A * Sss * A.transpose();
+    next.topRightCorner(nf, ns) = -A * Sss;
+    next.bottomLeftCorner(ns, nf) = next.topRightCorner(nf, ns).transpose();
+    next.bottomRightCorner(ns, ns) = Sss;
+    std::unordered_map<Key, std::pair<int, int>> next_at;
+    int o = 0;
+    for (std::size_t a = 0; a < cs.frontals.size(); ++a) {
+      next_at[cs.frontals[a]] = {o, cs.fdims[a]};
+      o += cs.fdims[a];
+    }
+    for (std::size_t a = 0; a < c->separator.size(); ++a) {
+      next_at[c->separator[a]] = {o, cs.sdims[a]};
+      o += cs.sdims[a];
+    }
+    joint = std::move(next);
+    at = std::move(next_at);
+  }
+  const auto [o, d] = at.at(key);
+  return joint.block(o, o, d, d);
+}
+
+static bool eliminate(const EliminationInput& in, Isam2::Elimination* out, std::string* why,
+                      std::unordered_map<Key, int>* position) {
+  const std::vector<Key>& order = *in.order;
+  const int n = static_cast<int>(order.size());
+  for (int i = 0; i < n; ++i) (*position)[order[i]] = i;
+  const auto& pos = *position;
+  std::vector<std::vector<std::shared_ptr<const HessianFactor>>> buckets(n);
+  for (const auto& f : *in.factors) {
+    int m = n;
+    for (Key k : f->keys) m = std::min(m, pos.at(k));
+    buckets[m].push_back(f);
+  }
+  std::vector<Conditional> conds(n);
+  std::vector<std::shared_ptr<const HessianFactor>> marg(n);
+  for (int i = 0; i < n; ++i) {
+    const Key v = order[i];
+    if (buckets[i].empty()) {
+      *why = fmt::format("variable {} is not constrained by any factor", keyToString(v));
+      return false;
+    }
+    std::vector<Key> keys;
+    for (const auto& f : buckets[i]) keys.insert(keys.end(), f->keys.begin(), f->keys.end());
+    std::sort(keys.begin(), keys.end(), [&](Key a, Key b) { return pos.at(a) < pos.at(b); });
+    keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+    std::unordered_map<Key, int> offset;
+    int total = 0;
+    for (Key k : keys) {
+      offset[k] = total;
+      total += in.dim->at(k);
+    }
+    MatX H = MatX::Zero(total, total);
+    VecX g = VecX::Zero(total);
+    for (const auto& f : buckets[i]) scatter(*f, offset, &H, &g);
+    buckets[i].clear();
+
+    const int dv = in.dim->at(v), rest = total - dv;
+    const MatX Hff = H.topLeftCorner(dv, dv);
+    Eigen::LLT<MatX> llt(Hff);
+    bool ok = llt.info() == Eigen::Success && Hff.allFinite();
+    if (ok) {
+      const MatX L = llt.matrixL();
+      for (int j = 0; j < dv && ok; ++j) {
+        ok = L(j, j) * L(j, j) > in.pivot_tolerance * std::max(Hff(j, j), 0.0) && Hff(j, j) > 0.0;
+        if (!ok) {
+          *why = fmt::format(
+              "variable {} (tangent component {}) is not constrained: zero pivot in elimination "
+              "(a missing prior or a degenerate factor)",
+              keyToString(v), j);
+        }
+      }
+    } else {
+      *why = fmt::format(
+          "variable {} is not constrained: its information is not positive definite "
+          "(a missing prior or a degenerate factor)",
+          keyToString(v));
+    }
+    if (!ok) return false;
+
+    Conditional& c = conds[i];
+    c.key = v;
+    c.R = llt.matrixU();
+    c.S = llt.matrixL().solve(H.topRightCorner(dv, rest));
+    c.d = llt.matrixL().solve(g.head(dv));
+    if (!c.S.allFinite() || !c.d.allFinite()) {
+      *why = fmt::format("elimination of variable {} is not finite", keyToString(v));
+      return false;
+    }
+    for (std::size_t a = 1; a < keys.size(); ++a) {
+      c.parents.push_back(keys[a]);
+      c.parent_dims.push_back(in.dim->at(keys[a]));
+    }
+    if (rest > 0) {
+      auto f = std::make_shared<HessianFactor>();
+      f->keys = c.parents;
+      f->dims = c.parent_dims;
+      f->H = H.bottomRightCorner(rest, rest) - c.S.transpose() * c.S;
+      f->g = g.tail(rest) - c.S.transpose() * c.d;
+      marg[i] = f;
+      buckets[pos.at(keys[1])].push_back(f);
+    }
+  }
+
+  // Assemble cliques from the root down (reverse elimination order).
+  for (int i = n - 1; i >= 0; --i) {
+    Conditional& c = conds[i];
+    const Key v = c.key;
+    if (c.parents.empty()) {
+      auto clique = std::make_shared<Clique>();
+      clique->fresh = true;
+      clique->conditionals.push_back(std::move(c));
+      out->clique_of[v] = clique.get();
+      out->roots.push_back(clique);
+      ++out->cliques;
+      continue;
+    }
+    Clique* parent = out->clique_of.at(c.parents.front());
+    if (c.parents.size() == parent->conditionals.size() + parent->separator.size()) {
+      parent->conditionals.insert(parent->conditionals.begin(), std::move(c));
+      out->clique_of[v] = parent;
+    } else {
+      auto clique = std::make_shared<Clique>();
+      clique->fresh = true;
+      clique->separator = c.parents;
+      clique->marginal = marg[i];
+      clique->conditionals.push_back(std::move(c));
+      clique->parent = parent;
+      out->clique_of[v] = clique.get();
+      parent->children.push_back(clique);
+      ++out->cliques;
+    }
+  }
+  return true;
+}
+
+}  // namespace mvio

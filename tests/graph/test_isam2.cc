@@ -1,0 +1,289 @@
+// iSAM2 against batch optimisation of the same graph: with relinearisation at every step
+// the incremental estimate equals the batch optimum; with threshold relinearisation it
+// stays close; marginal covariances equal the inverse information; factor removal and the
+// failure statuses.
+#include <gtest/gtest.h>
+
+#include <mvio/graph/batch_solver.h>
+#include <mvio/graph/isam2.h>
+
+#include "testing/imu_chain.h"
+
+namespace mvio {
+namespace {
+
+using testing::B;
+using testing::V;
+using testing::X;
+
+double maxDifference(const Values& a, const Values& b) {
+  double m = 0.0;
+  a.forEachKey([&](Key k) { m = std::max(m, a.localCoordinates(k, b).cwiseAbs().maxCoeff()); });
+  return m;
+}
+
+// The batch optimum of the factors given so far, from the same initial values.
+Values batchOptimum(const FactorGraph& g, const Values& initial) {
+  Values x = initial;
+  BatchParams p;
+  p.relative_tolerance = 1e-14;
+  p.step_tolerance = 1e-13;
+  const BatchSummary s = optimize(g, x, p);
+  EXPECT_EQ(s.termination, SolverTermination::kConverged) << s.report();
+  return x;
+}
+
+// Runs empty updates (relinearise + solve) until the step is below tol.
+void iterate(Isam2& isam, int max_steps, double tol) {
+  for (int k = 0; k < max_steps; ++k) {
+    double m = 0.0;
+    isam.calculateEstimate().forEachKey([&](Key key) {
+      m = std::max(m, isam.delta(key).size() ? isam.delta(key).cwiseAbs().maxCoeff() : 0.0);
+    });
+    if (m < tol) return;
+    ASSERT_TRUE(isam.update().ok());
+  }
+}
+
+TEST(Isam2, EqualsTheBatchOptimumAfterEveryUpdateWithFullRelinearization) {
+  testing::ChainOptions o;
+  o.keyframes = 12;
+  o.links_back = 8;  // loops in the graph, so cliques have real separators
+  const testing::ImuChain chain = testing::makeImuChain(o);
+  Isam2Params p;
+  p.relinearize_threshold = 0.0;
+  p.relinearize_skip = 1;
+  p.wildfire_threshold = 0.0;
+  Isam2 isam(p);
+  FactorGraph so_far;
+  Values initial_so_far;
+  for (int i = 0; i < o.keyframes; ++i) {
+    const Isam2Result r = isam.update(chain.factors[i], chain.initial[i]);
+    ASSERT_TRUE(r.ok()) << r.message;
+    iterate(isam, 20, 1e-10);
+    for (const auto& f : chain.factors[i].factors()) so_far.add(f);
+    initial_so_far.insertAll(chain.initial[i]);
+    const Values batch = batchOptimum(so_far, initial_so_far);
+    EXPECT_LT(maxDifference(isam.calculateEstimate(), batch), 1e-6) << "after keyframe " << i;
+  }
+  EXPECT_GT(isam.numCliques(), 1u);
+}
+
+// The dense Gauss-Newton step of all factors linearised at `theta`.
+std::map<Key, VecX> denseStep(const FactorGraph& g, const Values& theta) {
+  std::map<Key, int> off;
+  int n = 0;
+  theta.forEachKey([&](Key k) {
+    off[k] = n;
+    n += theta.dim(k);
+  });
+  MatX H = MatX::Zero(n, n);
+  VecX b = VecX::Zero(n);
+  for (const auto& f : g.factors()) {
+    if (!f) continue;
+    std::vector<MatX> J;
+    const VecX r = f->linearize(theta, &J);
+    for (std::size_t a = 0; a < f->keys().size(); ++a) {
+      b.segment(off[f->keys()[a]], J[a].cols()) -= J[a].transpose() * r;
+      for (std::size_t c = 0; c < f->keys().size(); ++c) {
+        H.block(off[f->keys()[a]], off[f->keys()[c]], J[a].cols(), J[c].cols()) +=
+            J[a].transpose() * J[c];
+      }
+    }
+  }
+  const VecX d = H.ldlt().solve(b);
+  std::map<Key, VecX> out;
+  for (const auto& [k, o] : off) out[k] = d.segment(o, theta.dim(k));
+  return out;
+}
+
+TEST(Isam2, IncrementalEliminationEqualsTheDenseSolveOfTheSameLinearization) {
+  // Without relinearisation, each update re-eliminates only the top of the tree and reuses
+  // the orphans' cached marginals; with a full back-substitution Delta must then equal the
+  // dense solve of every factor linearised at Theta, after every update.
+  testing::ChainOptions o;
+  o.keyframes = 25;
+  o.links_back = 8;
+  const testing::ImuChain chain = testing::makeImuChain(o);
+  Isam2Params p;
+  p.enable_relinearization = false;
+  p.wildfire_threshold = 0.0;
+  Isam2 isam(p);
+  int orphaned_updates = 0;
+  for (int i = 0; i < o.keyframes; ++i) {
+    const Isam2Result r = isam.update(chain.factors[i], chain.initial[i]);
+    ASSERT_TRUE(r.ok()) << r.message;
+    if (r.variables_reeliminated < static_cast<int>(isam.numVariables())) ++orphaned_updates;
+    const auto expected = denseStep(isam.factors(), isam.linearizationPoint());
+    for (const auto& [k, d] : expected) {
+      EXPECT_LT((isam.delta(k) - d).norm(), 1e-8 * std::max(1.0, d.norm()))
+          << keyToString(k) << " after keyframe " << i;
+    }
+  }
+  // The test exercised partial re-elimination, not a batch re-solve every time.
+  EXPECT_GT(orphaned_updates, o.keyframes / 2);
+}
+
+TEST(Isam2, StaysCloseToBatchWithThresholdRelinearization) {
+  // Default thresholds (relinearise at 0.1, every 10 updates; wildfire 0.001): one update per
+  // keyframe, no extra iterations, as the estimator runs it. The measured difference to the
+  // batch optimum after 40 keyframes is printed; the bound below (2 cm / 0.01 rad / 0.02 m/s
+  // in any component) is a fifth of the state's own uncertainty here, so the approximation
+  // costs nothing measurable in accuracy.
+  testing::ChainOptions o;
+  o.keyframes = 40;
+  o.links_back = 8;
+  const testing::ImuChain chain = testing::makeImuChain(o);
+  Isam2 isam;
+  for (int i = 0; i < o.keyframes; ++i)
+    ASSERT_TRUE(isam.update(chain.factors[i], chain.initial[i]).ok());
+  const Values batch = batchOptimum(chain.allFactors(), chain.allInitial());
+  const double diff = maxDifference(isam.calculateEstimate(), batch);
+  std::cout << "max |iSAM2 - batch| with default thresholds: " << diff << '\n';
+  EXPECT_LT(diff, 0.02);
+}
+
+TEST(Isam2, MarginalCovarianceEqualsTheInverseBatchInformation) {
+  testing::ChainOptions o;
+  o.keyframes = 6;
+  o.links_back = 5;
+  const testing::ImuChain chain = testing::makeImuChain(o);
+  Isam2Params p;
+  p.relinearize_threshold = 0.0;
+  p.relinearize_skip = 1;
+  p.wildfire_threshold = 0.0;
+  Isam2 isam(p);
+  for (int i = 0; i < o.keyframes; ++i)
+    ASSERT_TRUE(isam.update(chain.factors[i], chain.initial[i]).ok());
+  // Dense information J^T J at iSAM2's linearisation point.
+  const Values& theta = isam.linearizationPoint();
+  std::map<Key, int> off;
+  int n = 0;
+  theta.forEachKey([&](Key k) {
+    off[k] = n;
+    n += theta.dim(k);
+  });
+  MatX H = MatX::Zero(n, n);
+  for (const auto& f : isam.factors().factors()) {
+    std::vector<MatX> J;
+    f->linearize(theta, &J);
+    for (std::size_t a = 0; a < f->keys().size(); ++a) {
+      for (std::size_t b = 0; b < f->keys().size(); ++b) {
+        H.block(off[f->keys()[a]], off[f->keys()[b]], J[a].cols(), J[b].cols()) +=
+            J[a].transpose() * J[b];
+      }
+    }
+  }
+  const MatX cov = H.inverse();
+  theta.forEachKey([&](Key k) {
+    const MatX expected = cov.block(off[k], off[k], theta.dim(k), theta.dim(k));
+    const MatX got = isam.marginalCovariance(k);
+    EXPECT_LT((got - expected).norm(), 1e-8 * expected.norm()) << keyToString(k);
+  });
+}
+
+TEST(Isam2, RemovingAFactorAndAddingItsReplacementEqualsBuildingWithoutIt) {
+  testing::ChainOptions o;
+  o.keyframes = 10;
+  o.links_back = 8;
+  const testing::ImuChain chain = testing::makeImuChain(o);
+  Isam2Params p;
+  p.relinearize_threshold = 0.0;
+  p.relinearize_skip = 1;
+  p.wildfire_threshold = 0.0;
+  Isam2 isam(p);
+  std::vector<std::size_t> prior_index(o.keyframes);
+  for (int i = 0; i < o.keyframes; ++i) {
+    const Isam2Result r = isam.update(chain.factors[i], chain.initial[i]);
+    ASSERT_TRUE(r.ok());
+    prior_index[i] = r.new_factor_indices.front();  // the pose prior comes first
+  }
+  // Replace the pose prior of keyframe 4 by one 0.5 m away (a structureless factor that
+  // gains an observation is replaced the same way).
+  const auto& old =
+      dynamic_cast<const PriorFactor<Pose3>&>(*isam.factors().factors()[prior_index[4]]);
+  FactorGraph replacement;
+  replacement.emplace<PriorFactor<Pose3>>(
+      X(4), Pose3(old.prior().rotation(), old.prior().translation() + Vec3(0.5, 0, 0)),
+      old.noiseModel());
+  const Isam2Result r = isam.update(replacement, Values(), {prior_index[4]});
+  ASSERT_TRUE(r.ok()) << r.message;
+  EXPECT_EQ(isam.factors().factors()[prior_index[4]], nullptr);
+  iterate(isam, 20, 1e-10);
+
+  FactorGraph expected_graph;
+  const FactorGraph all = chain.allFactors();
+  for (const auto& f : all.factors()) {
+    if (f.get() != &old) expected_graph.add(f);
+  }
+  expected_graph.add(replacement.factors().front());
+  const Values batch = batchOptimum(expected_graph, chain.allInitial());
+  EXPECT_LT(maxDifference(isam.calculateEstimate(), batch), 1e-6);
+  EXPECT_GT(
+      batch.at<Pose3>(X(4)).translation().x() -
+          batchOptimum(chain.allFactors(), chain.allInitial()).at<Pose3>(X(4)).translation().x(),
+      1e-3);  // the replacement did change the solution
+}
+
+TEST(Isam2, AGraphWithoutPriorGetsTheRankDeficientStatusAndChangesNothing) {
+  testing::ChainOptions o;
+  o.keyframes = 3;
+  o.state_prior = false;
+  o.pose_priors = false;
+  const testing::ImuChain chain = testing::makeImuChain(o);
+  Isam2 isam;
+  // Keyframe 0 alone has no factor at all.
+  Isam2Result r = isam.update(chain.factors[0], chain.initial[0]);
+  EXPECT_EQ(r.status, Isam2Status::kRankDeficient);
+  EXPECT_NE(r.message.find("not constrained"), std::string::npos) << r.message;
+  EXPECT_EQ(isam.numVariables(), 0u);
+  // Two keyframes joined by IMU and bias factors: position and yaw are still free.
+  Values both = chain.initial[0];
+  both.insertAll(chain.initial[1]);
+  r = isam.update(chain.factors[1], both);
+  EXPECT_EQ(r.status, Isam2Status::kRankDeficient) << r.message;
+  EXPECT_NE(r.message.find("is not constrained"), std::string::npos) << r.message;
+  EXPECT_EQ(isam.numVariables(), 0u);
+  EXPECT_EQ(isam.factors().size(), 0u);
+  // The solver is still usable: the same data with a prior goes through.
+  testing::ChainOptions ok = o;
+  ok.state_prior = true;
+  const testing::ImuChain good = testing::makeImuChain(ok);
+  r = isam.update(good.factors[0], good.initial[0]);
+  EXPECT_TRUE(r.ok()) << r.message;
+  EXPECT_TRUE(isam.calculateEstimate().at<Pose3>(X(0)).translation().allFinite());
+}
+
+TEST(Isam2, RejectsFactorsOnUnknownVariablesAndBadRemovals) {
+  Isam2 isam;
+  FactorGraph g;
+  g.emplace<PriorFactor<Vec3>>(V(0), Vec3::Zero(), NoiseModel::isotropic(3, 1.0));
+  Isam2Result r = isam.update(g, Values());
+  EXPECT_EQ(r.status, Isam2Status::kInvalidInput);
+  EXPECT_NE(r.message.find("v0"), std::string::npos);
+  Values v;
+  v.insert(V(0), Vec3(1, 2, 3));
+  ASSERT_TRUE(isam.update(g, v).ok());
+  r = isam.update(FactorGraph(), Values(), {7});
+  EXPECT_EQ(r.status, Isam2Status::kInvalidInput);
+  EXPECT_LT((isam.estimate<Vec3>(V(0))).norm(), 1e-12);
+  EXPECT_LT((isam.marginalCovariance(V(0)) - Mat3::Identity()).norm(), 1e-12);
+}
+
+TEST(Isam2, ANonFiniteFactorIsReportedAndRolledBack) {
+  Isam2 isam;
+  FactorGraph g;
+  g.emplace<PriorFactor<Vec3>>(V(0), Vec3::Zero(), NoiseModel::isotropic(3, 1.0));
+  Values v;
+  v.insert(V(0), Vec3(1, 2, 3));
+  ASSERT_TRUE(isam.update(g, v).ok());
+  FactorGraph bad;
+  bad.emplace<PriorFactor<Vec3>>(V(0), Vec3(std::nan(""), 0, 0), NoiseModel::isotropic(3, 1.0));
+  const Isam2Result r = isam.update(bad);
+  EXPECT_EQ(r.status, Isam2Status::kNonFinite);
+  EXPECT_EQ(isam.factors().size(), 1u);
+  EXPECT_TRUE(isam.estimate<Vec3>(V(0)).allFinite());
+}
+
+}  // namespace
+}  // namespace mvio
