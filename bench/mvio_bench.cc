@@ -2,8 +2,14 @@
 //   build/bin/mvio_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
+
 #include <mvio/factors/imu_factor.h>
+#include <mvio/graph/isam2.h>
 #include <mvio/sim/imu_simulator.h>
+
+#include "testing/imu_chain.h"
 
 namespace mvio {
 namespace {
@@ -97,6 +103,44 @@ void BM_ImuFactorLinearize(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_ImuFactorLinearize);
+
+double percentile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+}
+
+// iSAM2 on a chain of 2,000 keyframes: per keyframe an IMU factor and a bias factor to the
+// previous keyframe, and three relative-position factors to keyframes 2, 5 and 8 back
+// (standing in for vision factors); a prior on the first state. One update per keyframe
+// with the default parameters. Reports the median and 99th-percentile update time and the
+// growth ratio median(last 100) / median(updates 100-200).
+void BM_Isam2Chain(benchmark::State& state) {
+  testing::ChainOptions o;
+  o.keyframes = static_cast<int>(state.range(0));
+  o.pose_priors = false;
+  o.links_back = 10;
+  const testing::ImuChain chain = testing::makeImuChain(o);
+  std::vector<double> ms;
+  for (auto _ : state) {
+    Isam2 isam;
+    ms.clear();
+    for (int i = 0; i < o.keyframes; ++i) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const Isam2Result r = isam.update(chain.factors[i], chain.initial[i]);
+      ms.push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      if (!r.ok()) state.SkipWithError(r.message.c_str());
+    }
+  }
+  const auto n = ms.size();
+  state.counters["median_ms"] = percentile(ms, 0.5);
+  state.counters["p99_ms"] = percentile(ms, 0.99);
+  state.counters["growth_ratio"] =
+      percentile(std::vector<double>(ms.end() - 100, ms.end()), 0.5) /
+      percentile(std::vector<double>(ms.begin() + 100, ms.begin() + 200), 0.5);
+  state.counters["updates"] = static_cast<double>(n);
+}
+BENCHMARK(BM_Isam2Chain)->Arg(2000)->Iterations(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace mvio

@@ -32,6 +32,10 @@ struct Conditional {
   std::vector<int> parent_dims;
   MatX S;  // dim x sum(parent_dims)
   VecX d;  // R x + S x_parents = d
+  // Set when the conditional enters the tree: where Delta of the variable and of its
+  // parents live, so back-substitution needs no look-ups.
+  Isam2::DeltaEntry* self = nullptr;
+  std::vector<Isam2::DeltaEntry*> parent_entries;
 };
 
 }  // namespace isam2_detail
@@ -102,12 +106,12 @@ Isam2::~Isam2() = default;
 VecX Isam2::delta(Key key) const {
   auto it = delta_.find(key);
   MVIO_ASSERT(it != delta_.end(), "no variable {}", keyToString(key));
-  return it->second;
+  return it->second.value;
 }
 
 Values Isam2::calculateEstimate() const {
   Values x = theta_;
-  for (const auto& [k, d] : delta_) x.retractInPlace(k, d);
+  for (const auto& [k, d] : delta_) x.retractInPlace(k, d.value);
   return x;
 }
 
@@ -122,6 +126,24 @@ std::size_t Isam2::numCliques() const {
     for (const auto& ch : c->children) stack.push_back(ch.get());
   }
   return n;
+}
+
+int Isam2::cliqueDepth(Key key) const {
+  auto it = clique_of_.find(key);
+  MVIO_ASSERT(it != clique_of_.end(), "no variable {}", keyToString(key));
+  int d = 0;
+  for (const Clique* c = it->second->parent; c; c = c->parent) ++d;
+  return d;
+}
+
+std::vector<Key> Isam2::rootFrontals(Key key) const {
+  auto it = clique_of_.find(key);
+  MVIO_ASSERT(it != clique_of_.end(), "no variable {}", keyToString(key));
+  const Clique* c = it->second;
+  while (c->parent) c = c->parent;
+  std::vector<Key> out;
+  for (const auto& cond : c->conditionals) out.push_back(cond.key);
+  return out;
 }
 
 bool Isam2::linearizeFactor(std::size_t i, std::string* why) {
@@ -168,11 +190,14 @@ void Isam2::markCliquesContaining(Key key, Clique* c, std::vector<Clique*>* out)
 
 namespace {
 
-// CCOLAMD on the variable-factor incidence of the top: a fill-reducing order in which the
-// constrained variables come last.
+// CCOLAMD on the variable-factor incidence of the top, constrained by `group`: variables of
+// a lower group are eliminated first, and CCOLAMD reduces fill within each group. iSAM2
+// passes the update in which each variable was added, so the newest variables come last
+// (at the root) and an old variable never ends up above newer ones: the path from the
+// variables a new factor touches to the root stays short and the top small.
 std::vector<Key> constrainedOrdering(const std::vector<Key>& vars,
                                      const std::vector<std::shared_ptr<const HessianFactor>>& fs,
-                                     const std::unordered_set<Key>& last) {
+                                     const std::unordered_map<Key, int>& group) {
   const int n_col = static_cast<int>(vars.size());
   if (n_col <= 1) return vars;
   std::unordered_map<Key, int> col;
@@ -192,7 +217,18 @@ std::vector<Key> constrainedOrdering(const std::vector<Key>& vars,
   for (int c = 0; c < n_col; ++c) {
     p[c] = at;
     for (int r : rows[c]) A[at++] = r;
-    cmember[c] = last.count(vars[c]) ? 1 : 0;
+  }
+  {
+    // Compress the groups to 0..m-1, as CCOLAMD wants.
+    std::vector<int> g;
+    for (Key k : vars) g.push_back(group.at(k));
+    std::vector<int> sorted = g;
+    std::sort(sorted.begin(), sorted.end());
+    sorted.erase(std::unique(sorted.begin(), sorted.end()), sorted.end());
+    for (int c = 0; c < n_col; ++c) {
+      cmember[c] =
+          static_cast<int>(std::lower_bound(sorted.begin(), sorted.end(), g[c]) - sorted.begin());
+    }
   }
   p[n_col] = at;
   double knobs[CCOLAMD_KNOBS];
@@ -200,12 +236,10 @@ std::vector<Key> constrainedOrdering(const std::vector<Key>& vars,
   ccolamd_set_defaults(knobs);
   if (!ccolamd(n_row, n_col, static_cast<int>(A.size()), A.data(), p.data(), knobs, stats,
                cmember.data())) {
-    // Not expected; fall back to the given order with the constrained variables last.
-    std::vector<Key> out;
-    for (Key k : vars)
-      if (!last.count(k)) out.push_back(k);
-    for (Key k : vars)
-      if (last.count(k)) out.push_back(k);
+    // Not expected; fall back to the group order.
+    std::vector<Key> out = vars;
+    std::stable_sort(out.begin(), out.end(),
+                     [&](Key a, Key b) { return group.at(a) < group.at(b); });
     return out;
   }
   std::vector<Key> out(n_col);
@@ -272,20 +306,25 @@ Isam2Result Isam2::update(const FactorGraph& new_factors, const Values& new_valu
   const auto rollback = [&] {
     for (const auto& [k, d] : relinearized) {
       theta_.copyEntry(k, old_theta);
-      delta_[k] = d;
+      delta_[k].value = d;
     }
     for (auto it = old_linear.rbegin(); it != old_linear.rend(); ++it)
       linear_[it->first] = it->second;
     for (Key k : new_keys) {
       theta_.erase(k);
       delta_.erase(k);
+      added_in_.erase(k);
     }
+    --update_count_;
     graph_.truncate(old_num_factors);
     linear_.resize(old_num_factors);
   };
 
   theta_.insertAll(new_values);
-  for (Key k : new_keys) delta_[k] = VecX::Zero(theta_.dim(k));
+  for (Key k : new_keys) {
+    delta_[k].value = VecX::Zero(theta_.dim(k));
+    added_in_[k] = update_count_ + 1;
+  }
   for (const auto& f : new_factors.factors()) {
     if (!f) continue;
     result.new_factor_indices.push_back(graph_.add(f));
@@ -296,19 +335,22 @@ Isam2Result Isam2::update(const FactorGraph& new_factors, const Values& new_valu
   std::unordered_set<Key> relin_keys;
   if (params_.enable_relinearization && update_count_ % params_.relinearize_skip == 0) {
     for (const auto& [k, d] : delta_) {
-      const double n = infNorm(d);
+      const double n = infNorm(d.value);
       if (n > params_.relinearize_threshold || (params_.relinearize_threshold == 0.0 && n > 0.0)) {
         relin_keys.insert(k);
       }
     }
     for (Key k : relin_keys) {
       old_theta.copyEntry(k, theta_);
-      relinearized.emplace_back(k, delta_[k]);
-      theta_.retractInPlace(k, delta_[k]);
-      delta_[k].setZero();
+      VecX& d = delta_.at(k).value;
+      relinearized.emplace_back(k, d);
+      theta_.retractInPlace(k, d);
+      d.setZero();
     }
   }
   result.variables_relinearized = static_cast<int>(relin_keys.size());
+  result.relinearized_keys.assign(relin_keys.begin(), relin_keys.end());
+  std::sort(result.relinearized_keys.begin(), result.relinearized_keys.end());
   {
     std::unordered_set<std::size_t> relin_factors;
     for (Key k : relin_keys) {
@@ -389,12 +431,8 @@ Isam2Result Isam2::update(const FactorGraph& new_factors, const Values& new_valu
     for (const auto& o : orphans) gathered.push_back(o->marginal);
   }
 
-  // ---- 5-6. Constrained ordering and elimination into new cliques.
-  std::unordered_set<Key> last;
-  for (std::size_t i : result.new_factor_indices) {
-    for (Key k : graph_.factors()[i]->keys()) last.insert(k);
-  }
-  const std::vector<Key> order = constrainedOrdering(top_vars, gathered, last);
+  // ---- 5-6. Constrained ordering (newest last) and elimination into new cliques.
+  const std::vector<Key> order = constrainedOrdering(top_vars, gathered, added_in_);
   std::unordered_map<Key, int> dim;
   for (Key k : top_vars) dim[k] = theta_.dim(k);
   Elimination elim;
@@ -426,7 +464,15 @@ Isam2Result Isam2::update(const FactorGraph& new_factors, const Values& new_valu
   }
   roots_ = std::move(roots);  // the old top is destroyed here (orphans are held)
   for (auto& r : elim.roots) roots_.push_back(r);
-  for (const auto& [k, c] : elim.clique_of) clique_of_[k] = c;
+  for (const auto& [k, c] : elim.clique_of) {
+    clique_of_[k] = c;
+    for (auto& cond : c->conditionals) {
+      if (cond.key != k) continue;
+      cond.self = &delta_.at(k);
+      cond.parent_entries.clear();
+      for (Key p : cond.parents) cond.parent_entries.push_back(&delta_.at(p));
+    }
+  }
   for (auto& o : orphans) {
     Key first = o->separator.front();
     for (Key k : o->separator) {
@@ -445,31 +491,61 @@ Isam2Result Isam2::update(const FactorGraph& new_factors, const Values& new_valu
   return result;
 }
 
+namespace {
+
+// Solves R x = d - S x_parents for one conditional into `x` (any Eigen vector type).
+template <class Vec>
+void solveConditional(const Conditional& c, Vec& x) {
+  x = c.d;
+  int col = 0;
+  for (std::size_t p = 0; p < c.parent_entries.size(); ++p) {
+    const int pd = c.parent_dims[p];
+    x.noalias() -= c.S.middleCols(col, pd) * c.parent_entries[p]->value;
+    col += pd;
+  }
+  c.R.triangularView<Eigen::Upper>().solveInPlace(x);
+}
+
+}  // namespace
+
 void Isam2::backSubstitute(Isam2Result* result) {
   const double thr = params_.wildfire_threshold;
-  std::unordered_set<Key> changed;
+  const int now = update_count_;
   std::vector<Clique*> stack;
   for (const auto& r : roots_) stack.push_back(r.get());
+  // Small variables (the usual case) are solved in a stack buffer: no allocation.
+  using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 32, 1>;
+  SmallVec small;
+  VecX large;
   while (!stack.empty()) {
     Clique* c = stack.back();
     stack.pop_back();
     bool need = c->fresh;
-    for (Key k : c->separator) need = need || changed.count(k);
+    if (!need && !c->conditionals.empty()) {
+      // The last conditional's parents are exactly the clique's separator.
+      for (const DeltaEntry* e : c->conditionals.back().parent_entries) {
+        if (e->changed_in == now) {
+          need = true;
+          break;
+        }
+      }
+    }
     if (!need) continue;
     c->fresh = false;
     ++result->cliques_back_substituted;
     for (auto it = c->conditionals.rbegin(); it != c->conditionals.rend(); ++it) {
-      VecX rhs = it->d;
-      int col = 0;
-      for (std::size_t p = 0; p < it->parents.size(); ++p) {
-        rhs.noalias() -= it->S.middleCols(col, it->parent_dims[p]) * delta_.at(it->parents[p]);
-        col += it->parent_dims[p];
+      DeltaEntry& self = *it->self;
+      double change;
+      if (it->R.rows() <= 32) {
+        solveConditional(*it, small);
+        change = (small - self.value).cwiseAbs().maxCoeff();
+        self.value = small;
+      } else {
+        solveConditional(*it, large);
+        change = (large - self.value).cwiseAbs().maxCoeff();
+        self.value = large;
       }
-      VecX x = it->R.triangularView<Eigen::Upper>().solve(rhs);
-      VecX& old = delta_.at(it->key);
-      const double change = infNorm(x - old);
-      if (change > thr || (thr == 0.0 && change > 0.0)) changed.insert(it->key);
-      old = std::move(x);
+      if (change > thr || (thr == 0.0 && change > 0.0)) self.changed_in = now;
     }
     for (const auto& ch : c->children) stack.push_back(ch.get());
   }

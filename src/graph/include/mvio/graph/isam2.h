@@ -15,7 +15,8 @@
 ///  3. mark the top: cliques of the affected variables, every clique that contains a
 ///     relinearised variable, and their ancestors; its other children become orphans;
 ///  4. gather the cached factors lying wholly in the top and the orphans' marginal factors;
-///  5. order the top's variables with CCOLAMD, the variables of the new factors last;
+///  5. order the top's variables with CCOLAMD, constrained to eliminate the variables in
+///     the order of the updates that added them (the newest last, at the root);
 ///  6. eliminate them into new cliques (dense Cholesky per variable, merged into supernodal
 ///     cliques), re-attach the orphans;
 ///  7. partial back-substitution (wildfire) from the root.
@@ -58,6 +59,7 @@ struct Isam2Result {
   int cliques_reeliminated = 0;
   int variables_reeliminated = 0;
   int variables_relinearized = 0;
+  std::vector<Key> relinearized_keys;  ///< which variables were relinearised
   int cliques_back_substituted = 0;
   double cost_before = 0.0;  ///< only with Isam2Params::evaluate_cost
   double cost_after = 0.0;
@@ -96,9 +98,19 @@ class Isam2 {
   MatX marginalCovariance(Key key) const;
 
   std::size_t numCliques() const;
+  /// Number of cliques between the variable's clique and its root (0: in the root).
+  int cliqueDepth(Key key) const;
+  /// The frontal variables of the root clique of `key`'s tree.
+  std::vector<Key> rootFrontals(Key key) const;
   std::size_t numVariables() const { return theta_.size(); }
 
   // Implementation types (defined in isam2.cc).
+  /// Delta_j and the update in which back-substitution last changed it by more than the
+  /// wildfire threshold. Conditionals point at these entries (stable in the map).
+  struct DeltaEntry {
+    VecX value;
+    int changed_in = -1;
+  };
   struct Clique;
   struct HessianFactor;
   struct Elimination;
@@ -113,9 +125,10 @@ class Isam2 {
   std::vector<std::shared_ptr<const HessianFactor>> linear_;      ///< per factor, at Theta
   std::unordered_map<Key, std::vector<std::size_t>> factors_of_;  ///< variable index
   Values theta_;
-  std::unordered_map<Key, VecX> delta_;
+  std::unordered_map<Key, DeltaEntry> delta_;
   std::vector<std::shared_ptr<Clique>> roots_;
   std::unordered_map<Key, Clique*> clique_of_;  ///< the clique where a variable is frontal
+  std::unordered_map<Key, int> added_in_;       ///< the update that added each variable
   int update_count_ = 0;
 };
 
