@@ -22,7 +22,7 @@ mvio_add_test(test_geometry SOURCES geometry/test_so3.cc geometry/test_manifold_
 mvio_add_test(test_imu SOURCES imu/test_preintegration.cc imu/test_covariance.cc
               imu/test_euler.cc imu/test_real_imu.cc DEPS mvio::imu mvio::sim mvio::io)
 mvio_add_test(test_factors SOURCES factors/test_factors.cc graph/test_graph_basics.cc
-              graph/test_batch_solver.cc graph/test_isam2.cc
+              graph/test_batch_solver.cc graph/test_isam2.cc graph/test_pose_graph.cc
               DEPS mvio::factors mvio::sim)
 mvio_add_test(test_io SOURCES io/test_readers.cc DEPS mvio::io)
 mvio_add_test(test_cli SOURCES cli/test_cli.cc DEPS mvio::io nlohmann_json::nlohmann_json)

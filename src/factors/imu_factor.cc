@@ -32,6 +32,32 @@ BiasRandomWalkFactor::BiasRandomWalkFactor(Key bias_i, Key bias_j, double dt_ij,
   MVIO_ASSERT(dt_ij > 0.0, "bias random walk over dt = {} s; need dt > 0", dt_ij);
 }
 
+Vec6 PoseBetweenFactor::evaluate(const Pose3& T_i, const Pose3& T_j, Mat6* J_i, Mat6* J_j) const {
+  const Mat3& Ri = T_i.rotation().matrix();
+  const Mat3& Rj = T_j.rotation().matrix();
+  const Mat3 RzT = Z_.rotation().matrix().transpose();
+  const Mat3 RiTRj = Ri.transpose() * Rj;
+  const Vec3 dp = Ri.transpose() * (T_j.translation() - T_i.translation());
+  Vec6 r;
+  r.head<3>() = logMap(RzT * RiTRj);
+  r.tail<3>() = RzT * (dp - Z_.translation());
+  if (J_i || J_j) {
+    const Mat3 JrInv = rightJacobianInverse(r.head<3>());
+    if (J_i) {
+      J_i->setZero();
+      J_i->topLeftCorner<3, 3>() = -JrInv * RiTRj.transpose();
+      J_i->bottomLeftCorner<3, 3>() = RzT * hat(dp);
+      J_i->bottomRightCorner<3, 3>() = -RzT;
+    }
+    if (J_j) {
+      J_j->setZero();
+      J_j->topLeftCorner<3, 3>() = JrInv;
+      J_j->bottomRightCorner<3, 3>() = RzT * RiTRj;
+    }
+  }
+  return r;
+}
+
 StatePriorFactor::StatePriorFactor(Key pose, Key vel, Key bias, const Pose3& T_prior,
                                    const Vec3& v_prior, const ImuBias& b_prior,
                                    const Mat15& covariance)

@@ -103,6 +103,11 @@ Isam2::Isam2(const Isam2Params& params) : params_(params) {
 }
 Isam2::~Isam2() = default;
 
+void Isam2::setParams(const Isam2Params& params) {
+  MVIO_ASSERT(params.relinearize_skip >= 1, "relinearize_skip must be >= 1");
+  params_ = params;
+}
+
 VecX Isam2::delta(Key key) const {
   auto it = delta_.find(key);
   MVIO_ASSERT(it != delta_.end(), "no variable {}", keyToString(key));

@@ -202,6 +202,25 @@ TEST(PriorFactor, PoseAndVectorPriorsHaveNumericalJacobians) {
   EXPECT_EQ(Jv, Mat3::Identity());
 }
 
+TEST(PoseBetweenFactor, ZeroAtTheMeasurementAndNumericalJacobians) {
+  testing::Random rng(8);
+  for (int i = 0; i < 100; ++i) {
+    const Pose3 Ti(rng.rotation(0, 3.1), rng.normal3(5.0));
+    const Pose3 Z(rng.rotation(0, 3.1), rng.normal3(2.0));
+    const PoseBetweenFactor f(symbol('x', 0), symbol('x', 1), Z, NoiseModel::isotropic(6, 0.1));
+    EXPECT_LT(f.evaluate(Ti, Ti * Z, nullptr, nullptr).norm(), 1e-12);
+    const Pose3 Tj = (Ti * Z).retract((Vec6() << rng.normal3(0.3), rng.normal3(0.5)).finished());
+    Mat6 Ji, Jj;
+    f.evaluate(Ti, Tj, &Ji, &Jj);
+    EXPECT_TRUE(jacobianNear(
+        Ji, numericalJacobian(
+                [&](const Pose3& x) -> VecX { return f.evaluate(x, Tj, nullptr, nullptr); }, Ti)));
+    EXPECT_TRUE(jacobianNear(
+        Jj, numericalJacobian(
+                [&](const Pose3& x) -> VecX { return f.evaluate(Ti, x, nullptr, nullptr); }, Tj)));
+  }
+}
+
 TEST(StatePriorFactor, FullStateResidualAndJacobians) {
   testing::Random rng(6);
   Mat15 L = Mat15::Random();

@@ -54,6 +54,20 @@ class PriorFactor : public TypedFactor<PriorFactor<T>, Manifold<T>::kDim, T> {
   T prior_;
 };
 
+/// A relative-pose measurement Z ~ T_i^-1 T_j (odometry, loop closures):
+/// r = local(Z, T_i^-1 T_j) = [Log(R_Z^T R_i^T R_j), R_Z^T (R_i^T (p_j - p_i) - p_Z)], with
+/// Jacobians through the Pose3 retraction of both poses.
+class PoseBetweenFactor : public TypedFactor<PoseBetweenFactor, 6, Pose3, Pose3> {
+ public:
+  PoseBetweenFactor(Key pose_i, Key pose_j, const Pose3& Z, NoiseModel noise)
+      : TypedFactor({pose_i, pose_j}, std::move(noise)), Z_(Z) {}
+  const Pose3& measured() const { return Z_; }
+  Vec6 evaluate(const Pose3& T_i, const Pose3& T_j, Mat6* J_i, Mat6* J_j) const;
+
+ private:
+  Pose3 Z_;
+};
+
 /// A prior on a full keyframe state (pose, velocity, bias), with a 15x15 covariance in the
 /// order [dphi, dp, dv, db_g, db_a] so that the blocks may be correlated.
 class StatePriorFactor : public TypedFactor<StatePriorFactor, 15, Pose3, Vec3, ImuBias> {

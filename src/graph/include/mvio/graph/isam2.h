@@ -81,6 +81,10 @@ class Isam2 {
                      const Values& new_values = Values(),
                      const std::vector<std::size_t>& remove_indices = {});
 
+  const Isam2Params& params() const { return params_; }
+  /// New parameters for the following updates (e.g. a final full relinearisation).
+  void setParams(const Isam2Params& params);
+
   /// Theta (+) Delta for every variable.
   Values calculateEstimate() const;
   /// Theta (+) Delta for one variable.
