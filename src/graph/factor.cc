@@ -1,3 +1,5 @@
+#include <cmath>
+
 #include <mvio/graph/factor.h>
 
 namespace mvio {
@@ -7,15 +9,32 @@ Factor::Factor(std::vector<Key> keys, NoiseModel noise)
   MVIO_ASSERT(!keys_.empty(), "a factor needs at least one variable");
 }
 
+void Factor::setRobustLoss(const RobustLoss& loss) {
+  MVIO_ASSERT(loss.type == RobustLoss::Type::kNone || (std::isfinite(loss.k) && loss.k > 0.0),
+              "robust loss threshold must be positive, got {}", loss.k);
+  loss_ = loss;
+}
+
 VecX Factor::linearize(const Values& x, std::vector<MatX>* J) const {
   VecX r = unwhitenedError(x, J);
   noise_.whitenInPlace(r);
   if (J) {
     for (MatX& block : *J) noise_.whitenInPlace(block);
   }
+  if (loss_.type != RobustLoss::Type::kNone) {
+    const double s = std::sqrt(loss_.weight(r.norm()));
+    r *= s;
+    if (J) {
+      for (MatX& block : *J) block *= s;
+    }
+  }
   return r;
 }
 
-double Factor::error(const Values& x) const { return noise_.cost(unwhitenedError(x)); }
+double Factor::error(const Values& x) const {
+  VecX r = unwhitenedError(x);
+  noise_.whitenInPlace(r);
+  return loss_.cost(r.norm());
+}
 
 }  // namespace mvio

@@ -2,7 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <mvio/core/assert.h>
+#include <mvio/factors/imu_factor.h>
 #include <mvio/geometry/pose3.h>
+#include <mvio/graph/batch_solver.h>
 #include <mvio/graph/factor.h>
 
 #include "testing/numerical.h"
@@ -69,6 +71,44 @@ TEST(NoiseModel, DiagonalAndIsotropic) {
   EXPECT_DOUBLE_EQ(J(2, 1), 2.0);
   EXPECT_THROW(NoiseModel::isotropic(3, 0.0), InvariantError);
   EXPECT_THROW(NoiseModel::diagonal((VecX(2) << 1.0, std::nan("")).finished()), InvariantError);
+}
+
+TEST(RobustLoss, WeightIsTheDerivativeOfTheCostOverE) {
+  for (const RobustLoss& loss :
+       {RobustLoss::none(), RobustLoss::huber(1.345), RobustLoss::cauchy(2.0)}) {
+    for (double e : {0.1, 0.9, 1.3, 2.5, 10.0, 100.0}) {
+      const double h = 1e-6;
+      const double d = (loss.cost(e + h) - loss.cost(e - h)) / (2 * h);
+      EXPECT_NEAR(loss.weight(e), d / e, 1e-7) << static_cast<int>(loss.type) << " at " << e;
+    }
+    EXPECT_NEAR(loss.cost(1e-3), 0.5e-6, 1e-12);  // quadratic near zero
+  }
+}
+
+TEST(RobustLoss, DownweightsAnOutlierInASolve) {
+  // Five measurements of a 3-vector, one of them 10 sigma off.
+  const auto solve = [](const RobustLoss& loss) {
+    FactorGraph g;
+    const std::vector<Vec3> z{
+        {1.0, 2.0, 3.0}, {1.1, 1.9, 3.0}, {0.9, 2.1, 3.1}, {1.0, 2.0, 2.9}, {11.0, 2.0, 3.0}};
+    for (const Vec3& m : z) {
+      auto f =
+          std::make_shared<PriorFactor<Vec3>>(symbol('v', 0), m, NoiseModel::isotropic(3, 1.0));
+      f->setRobustLoss(loss);
+      g.add(f);
+    }
+    Values x;
+    x.insert(symbol('v', 0), Vec3(1.0, 2.0, 3.0));
+    const BatchSummary s = optimize(g, x);
+    EXPECT_TRUE(s.usable()) << s.report();
+    return x.at<Vec3>(symbol('v', 0));
+  };
+  const Vec3 plain = solve(RobustLoss::none());
+  const Vec3 huber = solve(RobustLoss::huber(1.345));
+  const Vec3 cauchy = solve(RobustLoss::cauchy(1.0));
+  EXPECT_NEAR(plain.x(), 3.0, 1e-6);  // the mean, pulled 2 m by the outlier
+  EXPECT_LT(std::abs(huber.x() - 1.0), 0.45);
+  EXPECT_LT(std::abs(cauchy.x() - 1.0), 0.1);
 }
 
 }  // namespace

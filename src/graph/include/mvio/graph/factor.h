@@ -14,6 +14,7 @@
 #include <mvio/core/types.h>
 #include <mvio/graph/key.h>
 #include <mvio/graph/noise_model.h>
+#include <mvio/graph/robust_loss.h>
 #include <mvio/graph/values.h>
 
 namespace mvio {
@@ -28,19 +29,24 @@ class Factor {
   const std::vector<Key>& keys() const { return keys_; }
   const NoiseModel& noiseModel() const { return noise_; }
   int residualDim() const { return noise_.dim(); }
+  /// An optional robust loss (default none). Set it before the factor is shared.
+  void setRobustLoss(const RobustLoss& loss);
+  const RobustLoss& robustLoss() const { return loss_; }
 
   /// Unwhitened residual r(x); when J is non-null, one block dr/d(delta_k) per key
   /// (residualDim x dim(key)), resized by the callee.
   virtual VecX unwhitenedError(const Values& x, std::vector<MatX>* J = nullptr) const = 0;
 
-  /// Whitened residual W r and whitened Jacobian blocks W J_k.
+  /// Whitened residual W r and whitened Jacobian blocks W J_k, both scaled by
+  /// sqrt(w(||W r||)) when a robust loss is set.
   VecX linearize(const Values& x, std::vector<MatX>* J = nullptr) const;
-  /// 0.5 ||W r(x)||^2
+  /// rho(||W r(x)||): 0.5 ||W r(x)||^2 without a robust loss.
   double error(const Values& x) const;
 
  private:
   std::vector<Key> keys_;
   NoiseModel noise_;
+  RobustLoss loss_;
 };
 
 /// A factor with a fixed residual size and typed variables. Derived implements
