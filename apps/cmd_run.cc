@@ -34,10 +34,7 @@ int runSimulated(const RunOptions& o) {
   // interval is the bias random-walk factor's business and would inflate the NEES.
   so.bias_random_walk = false;
   // The paper's simulation noise (Knowl 10).
-  so.params.gyro_noise_density = 0.0007;
-  so.params.accel_noise_density = 0.019;
-  so.params.gyro_random_walk = 0.0004;
-  so.params.accel_random_walk = 0.012;
+  so.params = ImuParams::paperSimulation();
   so.initial_bias = ImuBias(Vec3(0.002, -0.003, 0.001), Vec3(0.05, -0.04, 0.03));
   const sim::CircleTrajectory trajectory;
   const sim::SimulatedImu imu = sim::simulateImu(trajectory, so);

@@ -14,14 +14,7 @@
 namespace mvio {
 namespace {
 
-ImuParams paperNoise() {
-  ImuParams p;
-  p.gyro_noise_density = 0.0007;
-  p.accel_noise_density = 0.019;
-  p.gyro_random_walk = 0.0004;
-  p.accel_random_walk = 0.012;
-  return p;
-}
+ImuParams paperNoise() { return ImuParams::paperSimulation(); }
 
 std::vector<ImuSample> readings(std::size_t n) {
   sim::ImuSimOptions o;

@@ -50,13 +50,10 @@ bool linearize(const FactorGraph& graph, const Values& x, const Layout& l, Norma
   for (std::size_t i = 0; i < graph.factors().size(); ++i) {
     const auto& f = graph.factors()[i];
     if (!f) continue;
-    const VecX r = f->linearize(x, &J);
-    bool finite = r.allFinite();
-    for (const MatX& b : J) finite = finite && b.allFinite();
-    if (!finite) {
-      std::string keys;
-      for (Key k : f->keys()) keys += (keys.empty() ? "" : ", ") + keyToString(k);
-      *why = fmt::format("factor {} on ({}) returned a non-finite residual or Jacobian", i, keys);
+    VecX r;
+    if (!f->linearizeFinite(x, &r, &J)) {
+      *why = fmt::format("factor {} on {} returned a non-finite residual or Jacobian", i,
+                         f->keysToString());
       return false;
     }
     ne->cost += 0.5 * r.squaredNorm();

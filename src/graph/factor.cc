@@ -31,6 +31,21 @@ VecX Factor::linearize(const Values& x, std::vector<MatX>* J) const {
   return r;
 }
 
+bool Factor::linearizeFinite(const Values& x, VecX* r, std::vector<MatX>* J) const {
+  *r = linearize(x, J);
+  bool finite = r->allFinite();
+  if (J) {
+    for (const MatX& b : *J) finite = finite && b.allFinite();
+  }
+  return finite;
+}
+
+std::string Factor::keysToString() const {
+  std::string out;
+  for (Key k : keys_) out += (out.empty() ? "" : ", ") + keyToString(k);
+  return "(" + out + ")";
+}
+
 double Factor::error(const Values& x) const {
   VecX r = unwhitenedError(x);
   noise_.whitenInPlace(r);

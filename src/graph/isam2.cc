@@ -154,13 +154,10 @@ std::vector<Key> Isam2::rootFrontals(Key key) const {
 bool Isam2::linearizeFactor(std::size_t i, std::string* why) {
   const auto& f = graph_.factors()[i];
   std::vector<MatX> J;
-  const VecX r = f->linearize(theta_, &J);
-  bool finite = r.allFinite();
-  for (const MatX& b : J) finite = finite && b.allFinite();
-  if (!finite) {
-    std::string keys;
-    for (Key k : f->keys()) keys += (keys.empty() ? "" : ", ") + keyToString(k);
-    *why = fmt::format("factor {} on ({}) is not finite at the linearisation point", i, keys);
+  VecX r;
+  if (!f->linearizeFinite(theta_, &r, &J)) {
+    *why = fmt::format("factor {} on {} is not finite at the linearisation point", i,
+                       f->keysToString());
     return false;
   }
   auto h = std::make_shared<HessianFactor>();

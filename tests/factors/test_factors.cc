@@ -15,14 +15,7 @@ namespace {
 using testing::jacobianNear;
 using testing::numericalJacobian;
 
-ImuParams paperNoise() {
-  ImuParams p;
-  p.gyro_noise_density = 0.0007;
-  p.accel_noise_density = 0.019;
-  p.gyro_random_walk = 0.0004;
-  p.accel_random_walk = 0.012;
-  return p;
-}
+ImuParams paperNoise() { return ImuParams::paperSimulation(); }
 
 // A preintegration over `duration` of random but smooth-ish readings at 200 Hz.
 PreintegratedImu randomPreintegration(testing::Random& rng, double duration) {

@@ -11,6 +11,7 @@
 
 #include "testing/imu_chain.h"
 #include "testing/numerical.h"
+#include "testing/solver_reference.h"
 
 namespace mvio {
 namespace {
@@ -32,53 +33,9 @@ Chain imuChain(int keyframes, bool with_prior) {
   return {c.allFactors(), c.truth, c.allInitial()};
 }
 
-// An independent reference: dense Gauss-Newton with central-difference Jacobians of each
-// factor's whitened residual, taken through Values::retractInPlace.
-Values denseReference(const FactorGraph& g, Values x) {
-  std::vector<Key> keys;
-  std::map<Key, int> off;
-  int n = 0;
-  x.forEachKey([&](Key k) {
-    keys.push_back(k);
-    off[k] = n;
-    n += x.dim(k);
-  });
-  for (int it = 0; it < 50; ++it) {
-    MatX H = MatX::Zero(n, n);
-    VecX grad = VecX::Zero(n);
-    for (const auto& f : g.factors()) {
-      const VecX r = f->linearize(x);
-      MatX J = MatX::Zero(r.size(), n);
-      for (Key k : f->keys()) {
-        for (int d = 0; d < x.dim(k); ++d) {
-          const double h = 1e-6;
-          VecX e = VecX::Zero(x.dim(k));
-          e[d] = h;
-          Values xp = x, xm = x;
-          xp.retractInPlace(k, e);
-          xm.retractInPlace(k, -e);
-          J.col(off[k] + d) = (f->linearize(xp) - f->linearize(xm)) / (2 * h);
-        }
-      }
-      H += J.transpose() * J;
-      grad += J.transpose() * r;
-    }
-    const VecX delta = H.ldlt().solve(-grad);
-    for (Key k : keys) x.retractInPlace(k, delta.segment(off[k], x.dim(k)));
-    if (delta.cwiseAbs().maxCoeff() < 1e-11) break;
-  }
-  return x;
-}
-
-double maxDifference(const Values& a, const Values& b) {
-  double m = 0.0;
-  a.forEachKey([&](Key k) { m = std::max(m, a.localCoordinates(k, b).cwiseAbs().maxCoeff()); });
-  return m;
-}
-
 TEST(BatchSolver, ImuChainReachesTheDenseReferenceOptimum) {
   Chain c = imuChain(8, true);
-  const Values reference = denseReference(c.graph, c.initial);
+  const Values reference = testing::denseGaussNewton(c.graph, c.initial);
   for (auto method :
        {BatchParams::Method::kGaussNewton, BatchParams::Method::kLevenbergMarquardt}) {
     Values x = c.initial;
@@ -89,7 +46,7 @@ TEST(BatchSolver, ImuChainReachesTheDenseReferenceOptimum) {
     EXPECT_EQ(s.termination, SolverTermination::kConverged) << s.report();
     EXPECT_LT(s.final_cost, s.initial_cost);
     EXPECT_NEAR(s.final_cost, c.graph.error(reference), 1e-9 * s.final_cost);
-    EXPECT_LT(maxDifference(x, reference), 1e-6);
+    EXPECT_LT(testing::maxDifference(x, reference), 1e-6);
     // And the estimate is near the truth (the measurements are noisy but informative).
     EXPECT_LT(x.localCoordinates(X(7), c.truth).norm(), 0.2);
   }

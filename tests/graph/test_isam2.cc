@@ -8,6 +8,7 @@
 #include <mvio/graph/isam2.h>
 
 #include "testing/imu_chain.h"
+#include "testing/solver_reference.h"
 
 namespace mvio {
 namespace {
@@ -15,12 +16,6 @@ namespace {
 using testing::B;
 using testing::V;
 using testing::X;
-
-double maxDifference(const Values& a, const Values& b) {
-  double m = 0.0;
-  a.forEachKey([&](Key k) { m = std::max(m, a.localCoordinates(k, b).cwiseAbs().maxCoeff()); });
-  return m;
-}
 
 // The batch optimum of the factors given so far, from the same initial values.
 Values batchOptimum(const FactorGraph& g, const Values& initial) {
@@ -64,7 +59,8 @@ TEST(Isam2, EqualsTheBatchOptimumAfterEveryUpdateWithFullRelinearization) {
     for (const auto& f : chain.factors[i].factors()) so_far.add(f);
     initial_so_far.insertAll(chain.initial[i]);
     const Values batch = batchOptimum(so_far, initial_so_far);
-    EXPECT_LT(maxDifference(isam.calculateEstimate(), batch), 1e-6) << "after keyframe " << i;
+    EXPECT_LT(testing::maxDifference(isam.calculateEstimate(), batch), 1e-6)
+        << "after keyframe " << i;
   }
   EXPECT_GT(isam.numCliques(), 1u);
 }
@@ -138,7 +134,7 @@ TEST(Isam2, StaysCloseToBatchWithThresholdRelinearization) {
   for (int i = 0; i < o.keyframes; ++i)
     ASSERT_TRUE(isam.update(chain.factors[i], chain.initial[i]).ok());
   const Values batch = batchOptimum(chain.allFactors(), chain.allInitial());
-  const double diff = maxDifference(isam.calculateEstimate(), batch);
+  const double diff = testing::maxDifference(isam.calculateEstimate(), batch);
   std::cout << "max |iSAM2 - batch| with default thresholds: " << diff << '\n';
   EXPECT_LT(diff, 0.02);
 }
@@ -218,7 +214,7 @@ TEST(Isam2, RemovingAFactorAndAddingItsReplacementEqualsBuildingWithoutIt) {
   }
   expected_graph.add(replacement.factors().front());
   const Values batch = batchOptimum(expected_graph, chain.allInitial());
-  EXPECT_LT(maxDifference(isam.calculateEstimate(), batch), 1e-6);
+  EXPECT_LT(testing::maxDifference(isam.calculateEstimate(), batch), 1e-6);
   EXPECT_GT(
       batch.at<Pose3>(X(4)).translation().x() -
           batchOptimum(chain.allFactors(), chain.allInitial()).at<Pose3>(X(4)).translation().x(),

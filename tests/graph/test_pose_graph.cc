@@ -10,6 +10,7 @@
 #include <mvio/graph/isam2.h>
 
 #include "testing/numerical.h"
+#include "testing/solver_reference.h"
 
 namespace mvio {
 namespace {
@@ -62,54 +63,6 @@ PoseGraph randomPoseGraph(int n, std::uint64_t seed) {
   return g;
 }
 
-double maxDifference(const Values& a, const Values& b) {
-  double m = 0.0;
-  a.forEachKey([&](Key k) { m = std::max(m, a.localCoordinates(k, b).cwiseAbs().maxCoeff()); });
-  return m;
-}
-
-// Dense Gauss-Newton with central-difference Jacobians (independent of the analytic
-// Jacobians and of the sparse assembly).
-Values denseReference(const FactorGraph& g, Values x, int iterations) {
-  std::map<Key, int> off;
-  int n = 0;
-  x.forEachKey([&](Key k) {
-    off[k] = n;
-    n += x.dim(k);
-  });
-  for (int it = 0; it < iterations; ++it) {
-    MatX H = MatX::Zero(n, n);
-    VecX grad = VecX::Zero(n);
-    for (const auto& f : g.factors()) {
-      const VecX r = f->linearize(x);
-      std::vector<MatX> J;
-      for (Key k : f->keys()) {
-        MatX Jk(r.size(), x.dim(k));
-        for (int d = 0; d < x.dim(k); ++d) {
-          VecX e = VecX::Zero(x.dim(k));
-          e[d] = 1e-6;
-          Values xp = x, xm = x;
-          xp.retractInPlace(k, e);
-          xm.retractInPlace(k, -e);
-          Jk.col(d) = (f->linearize(xp) - f->linearize(xm)) / 2e-6;
-        }
-        J.push_back(Jk);
-      }
-      for (std::size_t a = 0; a < f->keys().size(); ++a) {
-        grad.segment(off[f->keys()[a]], J[a].cols()) += J[a].transpose() * r;
-        for (std::size_t b = 0; b < f->keys().size(); ++b) {
-          H.block(off[f->keys()[a]], off[f->keys()[b]], J[a].cols(), J[b].cols()) +=
-              J[a].transpose() * J[b];
-        }
-      }
-    }
-    const VecX delta = H.ldlt().solve(-grad);
-    for (const auto& [k, o] : off) x.retractInPlace(k, delta.segment(o, x.dim(k)));
-    if (delta.cwiseAbs().maxCoeff() < 1e-10) break;
-  }
-  return x;
-}
-
 TEST(PoseGraph, BatchReachesTheDenseReferenceOptimum) {
   const PoseGraph g = randomPoseGraph(200, 3);
   Values x = g.all_initial;
@@ -123,8 +76,8 @@ TEST(PoseGraph, BatchReachesTheDenseReferenceOptimum) {
   // redundant residuals (chi-square): 6 * (199 odometry + 18 loops + 1 prior) - 6 * 200.
   EXPECT_LT(s.final_cost, 0.01 * s.initial_cost);
   EXPECT_NEAR(s.final_cost, 0.5 * 6 * (199 + 18 + 1 - 200), 30.0);
-  const Values ref = denseReference(g.all, g.all_initial, 30);
-  EXPECT_LT(maxDifference(x, ref), 1e-6);
+  const Values ref = testing::denseGaussNewton(g.all, g.all_initial, 30);
+  EXPECT_LT(testing::maxDifference(x, ref), 1e-6);
   EXPECT_NEAR(s.final_cost, g.all.error(ref), 1e-8 * s.final_cost);
 }
 
@@ -148,7 +101,7 @@ TEST(PoseGraph, Isam2FedPoseByPoseReachesTheBatchOptimum) {
   // estimate then differs from the optimum by about the nonlinearity over such steps
   // (measured 6e-4); a lost loop closure or a wrong elimination would be metres off.
   for (int k = 0; k < 10; ++k) ASSERT_TRUE(isam.update().ok());
-  const double diff = maxDifference(isam.calculateEstimate(), batch);
+  const double diff = testing::maxDifference(isam.calculateEstimate(), batch);
   std::cout << "max |iSAM2 - batch| on the pose graph, threshold 0.01: " << diff << '\n';
   EXPECT_LT(diff, 2e-3);
   // Relinearising everything that moved converges to the batch optimum.
@@ -156,7 +109,7 @@ TEST(PoseGraph, Isam2FedPoseByPoseReachesTheBatchOptimum) {
   p.wildfire_threshold = 0.0;
   isam.setParams(p);
   for (int k = 0; k < 10; ++k) ASSERT_TRUE(isam.update().ok());
-  EXPECT_LT(maxDifference(isam.calculateEstimate(), batch), 1e-6);
+  EXPECT_LT(testing::maxDifference(isam.calculateEstimate(), batch), 1e-6);
 }
 
 }  // namespace

@@ -15,10 +15,7 @@ TEST(PreintegrationCovariance, MatchesMonteCarloOnTheCircleTrajectory) {
   sim::ImuSimOptions o;
   o.rate_hz = 200.0;
   o.duration_s = 1.0;
-  o.params.gyro_noise_density = 0.0007;
-  o.params.accel_noise_density = 0.019;
-  o.params.gyro_random_walk = 0.0004;
-  o.params.accel_random_walk = 0.012;
+  o.params = ImuParams::paperSimulation();
   const auto s = sim::simulateImu(sim::CircleTrajectory(), o).samples;
   const double dt = 1.0 / o.rate_hz;
 

@@ -15,14 +15,7 @@
 namespace mvio {
 namespace {
 
-ImuParams paperNoise() {
-  ImuParams p;
-  p.gyro_noise_density = 0.0007;
-  p.accel_noise_density = 0.019;
-  p.gyro_random_walk = 0.0004;
-  p.accel_random_walk = 0.012;
-  return p;
-}
+ImuParams paperNoise() { return ImuParams::paperSimulation(); }
 
 // KL divergence KL(N(0, S0) || N(0, S1)).
 double klDivergence(const MatX& S0, const MatX& S1) {

@@ -15,14 +15,7 @@
 namespace mvio {
 namespace {
 
-ImuParams testParams() {
-  ImuParams p;
-  p.gyro_noise_density = 0.0007;  // the paper's simulation (Knowl 10)
-  p.accel_noise_density = 0.019;
-  p.gyro_random_walk = 0.0004;
-  p.accel_random_walk = 0.012;
-  return p;
-}
+ImuParams testParams() { return ImuParams::paperSimulation(); }
 
 // Readings of the circle trajectory at `rate_hz` over [0, duration].
 std::vector<ImuSample> circleReadings(double rate_hz, double duration, const ImuBias& bias = {}) {

@@ -65,10 +65,7 @@ inline ImuChain makeImuChain(const ChainOptions& opt) {
   sim::ImuSimOptions o;
   o.rate_hz = 200.0;
   o.duration_s = 0.5 * (opt.keyframes - 1);
-  o.params.gyro_noise_density = 0.0007;
-  o.params.accel_noise_density = 0.019;
-  o.params.gyro_random_walk = 0.0004;
-  o.params.accel_random_walk = 0.012;
+  o.params = ImuParams::paperSimulation();
   o.add_noise = true;
   o.seed = opt.seed;
   o.initial_bias = ImuBias(Vec3(0.003, -0.002, 0.001), Vec3(0.05, 0.02, -0.03));

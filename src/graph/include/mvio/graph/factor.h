@@ -6,6 +6,7 @@
 /// which returns the whitened residual W r and the whitened Jacobian blocks W dr/d(delta_k),
 /// one per key, taken with respect to the variable's retraction (x_k <- retract(x_k, d)).
 /// Whitening happens here and nowhere else.
+#include <string>
 #include <tuple>
 #include <utility>
 #include <vector>
@@ -42,6 +43,10 @@ class Factor {
   VecX linearize(const Values& x, std::vector<MatX>* J = nullptr) const;
   /// rho(||W r(x)||): 0.5 ||W r(x)||^2 without a robust loss.
   double error(const Values& x) const;
+  /// linearize() that returns false when the residual or a Jacobian is not finite.
+  bool linearizeFinite(const Values& x, VecX* r, std::vector<MatX>* J) const;
+  /// "(x1, v1, b1)": the factor's variables, for messages.
+  std::string keysToString() const;
 
  private:
   std::vector<Key> keys_;

@@ -19,6 +19,17 @@ struct ImuParams {
   /// Gravity in the world frame [m/s^2]; z up by default.
   Vec3 gravity_w = Vec3(0.0, 0.0, -9.81);
 
+  /// The noise of the paper's simulation (Knowl 10): sigma_g = 0.0007, sigma_a = 0.019,
+  /// sigma_bg = 0.0004, sigma_ba = 0.012 (units as above), gravity as by default.
+  static ImuParams paperSimulation() {
+    ImuParams p;
+    p.gyro_noise_density = 0.0007;
+    p.accel_noise_density = 0.019;
+    p.gyro_random_walk = 0.0004;
+    p.accel_random_walk = 0.012;
+    return p;
+  }
+
   /// False, with the reason in *why, if a density is not finite and positive or gravity is
   /// not finite or implausibly large (|g| > 100 m/s^2).
   bool validate(std::string* why) const;

@@ -1,0 +1,61 @@
+#pragma once
+/// Independent references for solver tests: a dense Gauss-Newton with central-difference
+/// Jacobians of each factor's whitened residual (no analytic Jacobians, no sparse
+/// assembly), and the largest tangent-space difference between two estimates.
+#include <algorithm>
+#include <map>
+
+#include <mvio/graph/factor_graph.h>
+
+namespace mvio::testing {
+
+inline Values denseGaussNewton(const FactorGraph& g, Values x, int max_iterations = 50) {
+  std::map<Key, int> off;
+  int n = 0;
+  x.forEachKey([&](Key k) {
+    off[k] = n;
+    n += x.dim(k);
+  });
+  for (int it = 0; it < max_iterations; ++it) {
+    MatX H = MatX::Zero(n, n);
+    VecX grad = VecX::Zero(n);
+    for (const auto& f : g.factors()) {
+      if (!f) continue;
+      const VecX r = f->linearize(x);
+      std::vector<MatX> J;
+      for (Key k : f->keys()) {
+        MatX Jk(r.size(), x.dim(k));
+        for (int d = 0; d < x.dim(k); ++d) {
+          const double h = 1e-6;
+          VecX e = VecX::Zero(x.dim(k));
+          e[d] = h;
+          Values xp = x, xm = x;
+          xp.retractInPlace(k, e);
+          xm.retractInPlace(k, -e);
+          Jk.col(d) = (f->linearize(xp) - f->linearize(xm)) / (2 * h);
+        }
+        J.push_back(std::move(Jk));
+      }
+      for (std::size_t a = 0; a < f->keys().size(); ++a) {
+        grad.segment(off[f->keys()[a]], J[a].cols()) += J[a].transpose() * r;
+        for (std::size_t b = 0; b < f->keys().size(); ++b) {
+          H.block(off[f->keys()[a]], off[f->keys()[b]], J[a].cols(), J[b].cols()) +=
+              J[a].transpose() * J[b];
+        }
+      }
+    }
+    const VecX delta = H.ldlt().solve(-grad);
+    for (const auto& [k, o] : off) x.retractInPlace(k, delta.segment(o, x.dim(k)));
+    if (delta.cwiseAbs().maxCoeff() < 1e-11) break;
+  }
+  return x;
+}
+
+/// max over variables and components of |local(a_k, b_k)|.
+inline double maxDifference(const Values& a, const Values& b) {
+  double m = 0.0;
+  a.forEachKey([&](Key k) { m = std::max(m, a.localCoordinates(k, b).cwiseAbs().maxCoeff()); });
+  return m;
+}
+
+}  // namespace mvio::testing
