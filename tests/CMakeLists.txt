@@ -27,3 +27,4 @@ mvio_add_test(test_factors SOURCES factors/test_factors.cc graph/test_graph_basi
 mvio_add_test(test_io SOURCES io/test_readers.cc DEPS mvio::io)
 mvio_add_test(test_cli SOURCES cli/test_cli.cc DEPS mvio::io nlohmann_json::nlohmann_json)
 add_dependencies(test_cli mvio)
+mvio_add_test(test_vision SOURCES vision/test_camera.cc DEPS mvio::vision)

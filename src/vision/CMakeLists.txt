@@ -1,0 +1,1 @@
+mvio_add_module(vision SOURCES camera.cc DEPS mvio::geometry)
