@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 #include <Eigen/Cholesky>
+#include <Eigen/SparseCore>
 
 extern "C" {
 #include <ccolamd.h>
@@ -270,6 +271,8 @@ Isam2Result Isam2::update(const FactorGraph& new_factors, const Values& new_valu
     result.status = s;
     result.message = std::move(msg);
     result.new_factor_indices.clear();
+    result.variables_relinearized = 0;
+    result.relinearized_keys.clear();
     return result;
   };
 
@@ -410,6 +413,11 @@ Isam2Result Isam2::update(const FactorGraph& new_factors, const Values& new_valu
       if (!top.count(ch.get())) orphans.push_back(ch);
     }
   }
+  // Deterministic: the top's cliques come from a hash set of pointers, so sort.
+  std::sort(top_vars.begin(), top_vars.end());
+  std::sort(orphans.begin(), orphans.end(), [](const auto& a, const auto& b) {
+    return a->conditionals.front().key < b->conditionals.front().key;
+  });
   const std::unordered_set<Key> is_top(top_vars.begin(), top_vars.end());
 
   // ---- 4. Factors of the top: cached linear factors lying wholly in it, and the orphans'
@@ -553,109 +561,50 @@ void Isam2::backSubstitute(Isam2Result* result) {
   }
 }
 
-namespace {
-
-// The dense square-root system of a clique: R (frontals x frontals, upper) and S
-// (frontals x separator), with the keys in column order.
-struct CliqueSystem {
-  std::vector<Key> frontals;
-  std::vector<int> fdims, sdims;
-  MatX R, S;
-};
-
-CliqueSystem cliqueSystem(const Clique& c) {
-  CliqueSystem cs;
-  std::unordered_map<Key, int> foff, soff;
-  int nf = 0, ns = 0;
-  for (const auto& cond : c.conditionals) {
-    cs.frontals.push_back(cond.key);
-    cs.fdims.push_back(static_cast<int>(cond.R.rows()));
-    foff[cond.key] = nf;
-    nf += static_cast<int>(cond.R.rows());
-  }
-  // The separator dims come from the last conditional's parents (its parents are the
-  // separator exactly).
-  const Conditional& lastc = c.conditionals.back();
-  for (std::size_t p = 0; p < lastc.parents.size(); ++p) {
-    soff[lastc.parents[p]] = ns;
-    cs.sdims.push_back(lastc.parent_dims[p]);
-    ns += lastc.parent_dims[p];
-  }
-  cs.R = MatX::Zero(nf, nf);
-  cs.S = MatX::Zero(nf, ns);
-  for (const auto& cond : c.conditionals) {
-    const int o = foff.at(cond.key);
-    const int d = static_cast<int>(cond.R.rows());
-    cs.R.block(o, o, d, d) = cond.R;
-    int col = 0;
-    for (std::size_t p = 0; p < cond.parents.size(); ++p) {
-      const int pd = cond.parent_dims[p];
-      auto f = foff.find(cond.parents[p]);
-      if (f != foff.end()) {
-        cs.R.block(o, f->second, d, pd) = cond.S.middleCols(col, pd);
-      } else {
-        cs.S.block(o, soff.at(cond.parents[p]), d, pd) = cond.S.middleCols(col, pd);
-      }
-      col += pd;
-    }
-  }
-  return cs;
-}
-
-}  // namespace
-
 MatX Isam2::marginalCovariance(Key key) const {
+  // The conditionals on the path from the variable's clique to the root give the joint
+  // density of the path's variables (the rest integrates out), with square-root
+  // information R_path (upper triangular in elimination order). Then
+  // Sigma_kk = E_k^T (R^T R)^-1 E_k = Z^T Z with R^T Z = E_k: one sparse triangular solve,
+  // backward stable, and positive semi-definite by construction. (A recursion of joint
+  // covariances from the root down loses about a factor 1.3 of accuracy per clique.)
   auto it = clique_of_.find(key);
   MVIO_ASSERT(it != clique_of_.end(), "no variable {}", keyToString(key));
-  std::vector<const Clique*> path;
-  for (const Clique* c = it->second; c; c = c->parent) path.push_back(c);
-  std::reverse(path.begin(), path.end());
-
-  // Joint covariance of the current clique's variables (frontals then separator).
-  std::vector<Key> keys;
-  std::unordered_map<Key, std::pair<int, int>> at;  // key -> (offset, dim)
-  MatX joint;
-  for (const Clique* c : path) {
-    const CliqueSystem cs = cliqueSystem(*c);
-    const int nf = static_cast<int>(cs.R.rows()), ns = static_cast<int>(cs.S.cols());
-    const MatX Rinv = cs.R.triangularView<Eigen::Upper>().solve(MatX::Identity(nf, nf));
-    MatX Sss(ns, ns);
-    std::vector<int> soff;
-    {
-      int o = 0;
-      for (std::size_t a = 0; a < c->separator.size(); ++a) {
-        soff.push_back(o);
-        o += cs.sdims[a];
-      }
-      for (std::size_t a = 0; a < c->separator.size(); ++a) {
-        for (std::size_t b = 0; b < c->separator.size(); ++b) {
-          const auto [oa, da] = at.at(c->separator[a]);
-          const auto [ob, db] = at.at(c->separator[b]);
-          Sss.block(soff[a], soff[b], da, db) = joint.block(oa, ob, da, db);
+  std::vector<const Conditional*> conds;
+  for (const Clique* c = it->second; c; c = c->parent) {
+    for (const auto& cond : c->conditionals) conds.push_back(&cond);
+  }
+  std::unordered_map<Key, int> off;
+  int n = 0;
+  for (const Conditional* c : conds) {
+    off[c->key] = n;
+    n += static_cast<int>(c->R.rows());
+  }
+  std::vector<Eigen::Triplet<double>> t;  // entries of R^T (lower triangular)
+  for (const Conditional* c : conds) {
+    const int o = off.at(c->key);
+    const int d = static_cast<int>(c->R.rows());
+    for (int j = 0; j < d; ++j) {
+      for (int i = 0; i <= j; ++i) t.emplace_back(o + j, o + i, c->R(i, j));
+    }
+    int col = 0;
+    for (std::size_t p = 0; p < c->parents.size(); ++p) {
+      const int po = off.at(c->parents[p]);  // parents are on the path (running intersection)
+      for (int j = 0; j < c->parent_dims[p]; ++j) {
+        for (int i = 0; i < d; ++i) {
+          if (c->S(i, col + j) != 0.0) t.emplace_back(po + j, o + i, c->S(i, col + j));
         }
       }
+      col += c->parent_dims[p];
     }
-    const MatX A = Rinv * cs.S;
-    MatX next(nf + ns, nf + ns);
-    next.topLeftCorner(nf, nf) = Rinv * Rinv.transpose() + A * Sss * A.transpose();
-    next.topRightCorner(nf, ns) = -A * Sss;
-    next.bottomLeftCorner(ns, nf) = next.topRightCorner(nf, ns).transpose();
-    next.bottomRightCorner(ns, ns) = Sss;
-    std::unordered_map<Key, std::pair<int, int>> next_at;
-    int o = 0;
-    for (std::size_t a = 0; a < cs.frontals.size(); ++a) {
-      next_at[cs.frontals[a]] = {o, cs.fdims[a]};
-      o += cs.fdims[a];
-    }
-    for (std::size_t a = 0; a < c->separator.size(); ++a) {
-      next_at[c->separator[a]] = {o, cs.sdims[a]};
-      o += cs.sdims[a];
-    }
-    joint = std::move(next);
-    at = std::move(next_at);
   }
-  const auto [o, d] = at.at(key);
-  return joint.block(o, o, d, d);
+  Eigen::SparseMatrix<double> Rt(n, n);
+  Rt.setFromTriplets(t.begin(), t.end());
+  const int dk = static_cast<int>(delta_.at(key).value.size());
+  MatX Z = MatX::Zero(n, dk);
+  Z.block(off.at(key), 0, dk, dk).setIdentity();
+  Rt.triangularView<Eigen::Lower>().solveInPlace(Z);
+  return Z.transpose() * Z;
 }
 
 static bool eliminate(const EliminationInput& in, Isam2::Elimination* out, std::string* why,

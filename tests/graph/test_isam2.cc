@@ -3,6 +3,7 @@
 // stays close; marginal covariances equal the inverse information; factor removal and the
 // failure statuses.
 #include <gtest/gtest.h>
+#include <Eigen/Eigenvalues>
 
 #include <mvio/graph/batch_solver.h>
 #include <mvio/graph/isam2.h>
@@ -176,6 +177,80 @@ TEST(Isam2, MarginalCovarianceEqualsTheInverseBatchInformation) {
     const MatX got = isam.marginalCovariance(k);
     EXPECT_LT((got - expected).norm(), 1e-8 * expected.norm()) << keyToString(k);
   });
+}
+
+TEST(Isam2, MarginalCovarianceStaysAccurateDeepInALongChain) {
+  // 60 keyframes with links 8 back give a tree about 160 cliques deep: the marginals of the
+  // oldest variables come through the whole path. Default (threshold) relinearisation, so
+  // the tree is built by partial updates.
+  testing::ChainOptions o;
+  o.keyframes = 60;
+  o.links_back = 8;
+  o.pose_priors = false;
+  const testing::ImuChain chain = testing::makeImuChain(o);
+  Isam2 isam;
+  for (int i = 0; i < o.keyframes; ++i) {
+    ASSERT_TRUE(isam.update(chain.factors[i], chain.initial[i]).ok());
+  }
+  EXPECT_GT(isam.cliqueDepth(V(2)), 100);
+  const Values& theta = isam.linearizationPoint();
+  std::map<Key, int> off;
+  int n = 0;
+  theta.forEachKey([&](Key k) {
+    off[k] = n;
+    n += theta.dim(k);
+  });
+  MatX H = MatX::Zero(n, n);
+  for (const auto& f : isam.factors().factors()) {
+    std::vector<MatX> J;
+    f->linearize(theta, &J);
+    for (std::size_t a = 0; a < f->keys().size(); ++a) {
+      for (std::size_t b = 0; b < f->keys().size(); ++b) {
+        H.block(off[f->keys()[a]], off[f->keys()[b]], J[a].cols(), J[b].cols()) +=
+            J[a].transpose() * J[b];
+      }
+    }
+  }
+  const MatX cov = H.ldlt().solve(MatX::Identity(n, n));
+  double worst = 0.0;
+  for (Key k : {V(2), X(2), B(2), V(30), X(59), V(59)}) {
+    const MatX expected = cov.block(off[k], off[k], theta.dim(k), theta.dim(k));
+    const MatX got = isam.marginalCovariance(k);
+    worst = std::max(worst, (got - expected).norm() / expected.norm());
+    EXPECT_GT(Eigen::SelfAdjointEigenSolver<MatX>(got).eigenvalues().minCoeff(), 0.0);
+  }
+  std::cout << "worst relative marginal error, depth " << isam.cliqueDepth(V(2)) << ": " << worst
+            << '\n';
+  EXPECT_LT(worst, 1e-8);
+}
+
+TEST(Isam2, AFailedUpdateAfterRelinearisationLeavesTheStateExactlyAsBefore) {
+  testing::ChainOptions o;
+  o.keyframes = 12;
+  o.links_back = 8;
+  const testing::ImuChain chain = testing::makeImuChain(o);
+  Isam2Params p;
+  p.relinearize_threshold = 0.0;  // the failing update relinearises every variable first
+  p.relinearize_skip = 1;
+  Isam2 a(p), b(p);
+  for (int i = 0; i < 10; ++i) {
+    ASSERT_TRUE(a.update(chain.factors[i], chain.initial[i]).ok());
+    ASSERT_TRUE(b.update(chain.factors[i], chain.initial[i]).ok());
+  }
+  // On `a` only: a NaN factor on an old variable, after relinearisation has run.
+  FactorGraph bad;
+  bad.emplace<PriorFactor<Vec3>>(V(3), Vec3(std::nan(""), 0, 0), NoiseModel::isotropic(3, 1.0));
+  const Isam2Result r = a.update(bad);
+  EXPECT_EQ(r.status, Isam2Status::kNonFinite);
+  EXPECT_EQ(r.variables_relinearized, 0);
+  // Both continue identically.
+  for (int i = 10; i < 12; ++i) {
+    ASSERT_TRUE(a.update(chain.factors[i], chain.initial[i]).ok());
+    ASSERT_TRUE(b.update(chain.factors[i], chain.initial[i]).ok());
+  }
+  EXPECT_LT(testing::maxDifference(a.calculateEstimate(), b.calculateEstimate()), 1e-12);
+  EXPECT_LT(testing::maxDifference(a.linearizationPoint(), b.linearizationPoint()), 1e-12);
+  EXPECT_EQ(a.factors().size(), b.factors().size());
 }
 
 TEST(Isam2, RemovingAFactorAndAddingItsReplacementEqualsBuildingWithoutIt) {
