@@ -23,8 +23,9 @@ mvio_add_test(test_imu SOURCES imu/test_preintegration.cc imu/test_covariance.cc
               imu/test_euler.cc imu/test_real_imu.cc DEPS mvio::imu mvio::sim mvio::io)
 mvio_add_test(test_factors SOURCES factors/test_factors.cc graph/test_graph_basics.cc
               graph/test_batch_solver.cc graph/test_isam2.cc graph/test_pose_graph.cc
+              factors/test_structureless.cc
               DEPS mvio::factors mvio::sim)
 mvio_add_test(test_io SOURCES io/test_readers.cc DEPS mvio::io)
 mvio_add_test(test_cli SOURCES cli/test_cli.cc DEPS mvio::io nlohmann_json::nlohmann_json)
 add_dependencies(test_cli mvio)
-mvio_add_test(test_vision SOURCES vision/test_camera.cc DEPS mvio::vision)
+mvio_add_test(test_vision SOURCES vision/test_camera.cc vision/test_triangulation.cc DEPS mvio::vision)

@@ -1,1 +1,1 @@
-mvio_add_module(vision SOURCES camera.cc DEPS mvio::geometry)
+mvio_add_module(vision SOURCES camera.cc triangulation.cc DEPS mvio::geometry)

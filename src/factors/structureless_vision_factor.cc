@@ -1,0 +1,93 @@
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/QR>
+
+#include <mvio/core/assert.h>
+#include <mvio/factors/structureless_vision_factor.h>
+
+namespace mvio {
+
+StructurelessVisionFactor::StructurelessVisionFactor(std::vector<Key> pose_keys,
+                                                     std::vector<Vec2> xy, double sigma,
+                                                     const Pose3& T_b_c,
+                                                     const TriangulationOptions& options)
+    : Factor(pose_keys,
+             NoiseModel::isotropic(std::max<int>(1, 2 * static_cast<int>(xy.size()) - 3), 1.0)),
+      xy_(std::move(xy)),
+      sigma_(sigma),
+      T_b_c_(T_b_c),
+      options_(options) {
+  MVIO_ASSERT(xy_.size() >= 2, "a structureless factor needs at least 2 observations, got {}",
+              xy_.size());
+  MVIO_ASSERT(keys().size() == xy_.size(), "{} keys for {} observations", keys().size(),
+              xy_.size());
+  MVIO_ASSERT(std::isfinite(sigma_) && sigma_ > 0.0, "observation sigma must be positive");
+  for (const Vec2& z : xy_) MVIO_ASSERT(z.allFinite(), "non-finite observation");
+  std::vector<Key> sorted = keys();
+  std::sort(sorted.begin(), sorted.end());
+  MVIO_ASSERT(std::adjacent_find(sorted.begin(), sorted.end()) == sorted.end(),
+              "a landmark is observed at most once per keyframe");
+}
+
+StructurelessVisionFactor::Linearization StructurelessVisionFactor::linearizeFull(
+    const Values& x) const {
+  const std::size_t n = xy_.size();
+  std::vector<Pose3> T_w_b(n), T_w_c(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    T_w_b[i] = x.at<Pose3>(keys()[i]);
+    T_w_c[i] = T_w_b[i] * T_b_c_;
+  }
+  Linearization L;
+  L.landmark = triangulate(T_w_c, xy_, options_);
+  if (!L.landmark.valid()) return L;
+  const Vec3& p = L.landmark.p_w;
+  const Mat3 R_cb = T_b_c_.rotation().matrix().transpose();
+  L.e.resize(2 * n);
+  L.F = MatX::Zero(2 * n, 6 * n);
+  L.E.resize(2 * n, 3);
+  const double w = 1.0 / sigma_;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Mat3 R_bw = T_w_b[i].rotation().matrix().transpose();
+    const Vec3 q = R_bw * (p - T_w_b[i].translation());  // point in the body frame
+    const Vec3 pc = R_cb * (q - T_b_c_.translation());   // point in the camera frame
+    const double iz = 1.0 / pc.z();
+    MatRC<2, 3> Jpi;  // d (x/z, y/z) / d p_c
+    Jpi << iz, 0.0, -pc.x() * iz * iz, 0.0, iz, -pc.y() * iz * iz;
+    const MatRC<2, 3> JpiR = w * (Jpi * R_cb);
+    L.e.segment<2>(2 * i) = w * (Vec2(pc.x() * iz, pc.y() * iz) - xy_[i]);
+    // q(R Exp(dphi), t + R dt) = q + hat(q) dphi - dt.
+    L.F.block<2, 3>(2 * i, 6 * i) = JpiR * hat(q);
+    L.F.block<2, 3>(2 * i, 6 * i + 3) = -JpiR;
+    L.E.block<2, 3>(2 * i, 0) = JpiR * R_bw;
+  }
+  return L;
+}
+
+VecX StructurelessVisionFactor::unwhitenedError(const Values& x, std::vector<MatX>* J) const {
+  const std::size_t n = xy_.size();
+  const int m = residualDim();
+  const Linearization L = linearizeFull(x);
+  last_ = L.landmark;
+  VecX r = VecX::Zero(m);
+  if (J) J->assign(n, MatX::Zero(m, 6));
+  if (!L.landmark.valid()) return r;
+  // Left null space of E by Householder QR: the last 2n - 3 columns of Q.
+  Eigen::HouseholderQR<MatX> qr(L.E);
+  const MatX Q = qr.householderQ();
+  const auto E_perp = Q.rightCols(2 * n - 3);
+  r = E_perp.transpose() * L.e;
+  if (J) {
+    for (std::size_t i = 0; i < n; ++i) {
+      (*J)[i] = E_perp.transpose() * L.F.middleCols(6 * i, 6);
+    }
+  }
+  if (!r.allFinite()) {  // not expected after a valid triangulation; never pass NaN on
+    last_.status = TriangulationStatus::kDegenerate;
+    r.setZero();
+    if (J) J->assign(n, MatX::Zero(m, 6));
+  }
+  return r;
+}
+
+}  // namespace mvio
