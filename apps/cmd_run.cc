@@ -1,15 +1,13 @@
-// mvio run: the main job. Until the estimator lands, the built-in default preintegrates a
-// simulated IMU stream (the paper's noise, Knowl 10) between keyframes and compares each
-// prediction with the simulated truth, with the NEES of the residual against the
-// preintegrated covariance as a consistency check.
-#include <chrono>
+// mvio run: the main job. Without a dataset it runs the estimator on the built-in simulated
+// sequence (the paper's scenario, Knowl 10: a 3D circle of about 120 m, IMU at 200 Hz with
+// the paper's noise and bias walks, a 752x480 camera at 20 Hz with 1-pixel noise, known data
+// association) and scores it against the simulated truth.
 #include <cmath>
 #include <iostream>
 
 #include <fmt/format.h>
 
-#include <mvio/imu/preintegration.h>
-#include <mvio/sim/imu_simulator.h>
+#include <mvio/pipeline/sim_runner.h>
 
 #include "commands.h"
 
@@ -17,91 +15,53 @@ namespace mvio::app {
 namespace {
 
 struct RunOptions {
-  double duration_s = 30.0;
-  double keyframe_interval_s = 0.5;
-  double imu_rate_hz = 200.0;
+  double duration_s = 80.0;
   std::uint64_t seed = 1;
+  int landmarks = 600;
   bool quiet = false;
 };
 
-int runSimulated(const RunOptions& o) {
-  sim::ImuSimOptions so;
-  so.rate_hz = o.imu_rate_hz;
-  so.duration_s = o.duration_s;
-  so.seed = o.seed;
-  so.add_noise = true;
-  // Constant biases: Sigma_ij models the white noise only; a bias drifting inside the
-  // interval is the bias random-walk factor's business and would inflate the NEES.
-  so.bias_random_walk = false;
-  // The paper's simulation noise (Knowl 10).
-  so.params = ImuParams::paperSimulation();
-  so.initial_bias = ImuBias(Vec3(0.002, -0.003, 0.001), Vec3(0.05, -0.04, 0.03));
-  const sim::CircleTrajectory trajectory;
-  const sim::SimulatedImu imu = sim::simulateImu(trajectory, so);
-
-  const auto steps_per_kf =
-      static_cast<std::size_t>(std::llround(o.keyframe_interval_s * o.imu_rate_hz));
-  if (steps_per_kf < 1 || steps_per_kf >= imu.samples.size()) {
-    std::cerr << "mvio run: keyframe interval must cover 1 to " << imu.samples.size() - 1
-              << " IMU samples\n";
-    return 2;
-  }
+int runSimulatedVio(const RunOptions& o) {
+  sim::VioScenarioParams sp;
+  sp.duration_s = o.duration_s;
+  sp.seed = o.seed;
+  sp.num_landmarks = o.landmarks;
+  const sim::VioScenario sc = sim::makeVioScenario(sp);
+  EstimatorParams ep;
+  ep.imu = sp.imu;
+  ep.T_b_c = sc.T_b_c;
+  ep.pixel_sigma = sp.pixel_sigma;
+  ep.focal_length = sp.focal;
   fmt::print(
-      "mvio run: built-in simulation, {:.0f} s of IMU at {:.0f} Hz (circle trajectory, "
-      "paper noise, constant bias), keyframes every {:.2f} s\n",
-      o.duration_s, o.imu_rate_hz, o.keyframe_interval_s);
-  fmt::print(
-      "Each interval is preintegrated at the true bias of keyframe i, predicted from the "
-      "true state i and compared with the true state j.\n");
+      "mvio run: built-in simulated sequence ({:.0f} s, {:.1f} m, {} landmarks, IMU {:.0f} Hz, "
+      "camera {:.0f} Hz, keyframes every 0.5 s, seed {})\n",
+      sp.duration_s, sc.distanceTravelled(), sp.num_landmarks, sp.imu_rate_hz, sp.camera_rate_hz,
+      sp.seed);
   if (!o.quiet) {
-    fmt::print("{:>8} {:>12} {:>12} {:>12} {:>10}\n", "t [s]", "pos err [mm]", "vel err [mm/s]",
-               "rot err [deg]", "NEES (9)");
+    fmt::print("{:>8} {:>12} {:>13} {:>9} {:>12} {:>9}\n", "t [s]", "pos err [m]", "rot err [deg]",
+               "NEES (6)", "backend [ms]", "factors");
   }
-
-  double nees_sum = 0.0, pos_sq = 0.0, rot_sq = 0.0;
-  int intervals = 0;
-  std::size_t steps = 0;
-  double integrate_seconds = 0.0;
-  for (std::size_t i = 0; i + steps_per_kf < imu.samples.size(); i += steps_per_kf) {
-    const std::size_t j = i + steps_per_kf;
-    const double ti = nsToSeconds(imu.samples[i].t_ns), tj = nsToSeconds(imu.samples[j].t_ns);
-    const NavState x_i = trajectory.at(ti).state;
-    const NavState x_j = trajectory.at(tj).state;
-    PreintegratedImu pim(so.params, so.initial_bias);
-    const auto start = std::chrono::steady_clock::now();
-    for (std::size_t k = i; k < j; ++k) {
-      pim.integrate(imu.samples[k].omega_b, imu.samples[k].acc_b,
-                    nsToSeconds(imu.samples[k + 1].t_ns - imu.samples[k].t_ns));
-    }
-    integrate_seconds +=
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    steps += j - i;
-
-    const NavState pred = pim.predict(x_i, so.initial_bias);
-    const double pos_err = (pred.position() - x_j.position()).norm();
-    const double vel_err = (pred.velocity() - x_j.velocity()).norm();
-    const double rot_err = x_j.rotation().local(pred.rotation()).norm();
-    const Vec9 r =
-        pim.residual(x_i.pose(), x_i.velocity(), x_j.pose(), x_j.velocity(), so.initial_bias);
-    const double nees = r.dot(pim.covariance().ldlt().solve(r));
-    nees_sum += nees;
-    pos_sq += pos_err * pos_err;
-    rot_sq += rot_err * rot_err;
-    ++intervals;
-    if (!o.quiet) {
-      fmt::print("{:8.2f} {:12.3f} {:12.3f} {:12.5f} {:10.2f}\n", tj, 1e3 * pos_err, 1e3 * vel_err,
-                 rot_err * 180.0 / M_PI, nees);
-    }
-  }
-  const double mean_nees = nees_sum / intervals;
-  // The mean of N chi-square(9) values has standard deviation sqrt(18 / N).
-  const double band = 3.0 * std::sqrt(18.0 / intervals);
-  fmt::print("\n{} intervals: position RMSE {:.3f} mm, rotation RMSE {:.5f} deg\n", intervals,
-             1e3 * std::sqrt(pos_sq / intervals), std::sqrt(rot_sq / intervals) * 180.0 / M_PI);
-  fmt::print("mean NEES {:.2f}; a consistent 9x9 covariance gives 9 +- {:.2f} (3 sigma): {}\n",
-             mean_nees, band, std::abs(mean_nees - 9.0) <= band ? "consistent" : "INCONSISTENT");
-  fmt::print("preintegration: {:.0f} ns per IMU sample ({} samples)\n",
-             1e9 * integrate_seconds / static_cast<double>(steps), steps);
+  int shown = 0;
+  const SimRunResult r = runSimulatedSequence(sc, ep, 10, [&](const KeyframeEstimate& e) {
+    if (o.quiet || ++shown % 10 != 0) return;
+    const NavState t = sc.truth(e.t_ns);
+    const Vec6 err = poseError(e.T_w_b, t.pose());
+    fmt::print("{:8.1f} {:12.3f} {:13.3f} {:9.2f} {:12.2f} {:9d}\n", nsToSeconds(e.t_ns),
+               (e.T_w_b.translation() - t.position()).norm(),
+               e.T_w_b.rotation().local(t.rotation()).norm() * 180.0 / M_PI,
+               err.dot(e.pose_covariance.ldlt().solve(err)), e.update_ms, e.vision_factors);
+  });
+  fmt::print("\n{} keyframes over {:.1f} m\n", r.online.size(), r.distance_m);
+  fmt::print("online position RMSE   {:.3f} m, rotation RMSE {:.3f} deg\n",
+             r.online_position_rmse_m, r.online_rotation_rmse_deg);
+  fmt::print("smoothed position RMSE {:.3f} m, rotation RMSE {:.3f} deg\n",
+             r.smoothed_position_rmse_m, r.smoothed_rotation_rmse_deg);
+  fmt::print("mean pose NEES {:.2f} (6 for a consistent estimator)\n", r.mean_nees);
+  fmt::print(
+      "back-end per keyframe: median {:.2f} ms, 99th percentile {:.2f} ms; whole run "
+      "{:.2f} s for {:.0f} s of data ({:.0f}x real time)\n",
+      r.backend_ms_median, r.backend_ms_p99, r.wall_s, sp.duration_s,
+      sp.duration_s / std::max(r.wall_s, 1e-9));
   return 0;
 }
 
@@ -111,21 +71,17 @@ void addRunCommand(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<RunOptions>();
   CLI::App* cmd = app.add_subcommand(
       "run",
-      "Run the main job. Without a dataset (the only mode until the estimator lands): "
-      "preintegrate a built-in simulated IMU stream between keyframes and check each "
-      "prediction and its covariance against the simulated truth.");
+      "Run the main job. Without a dataset: the estimator on the built-in simulated sequence "
+      "(the paper's scenario), scored against the simulated truth.");
   cmd->add_option("--duration", o->duration_s, "simulated duration [s]")
-      ->check(CLI::Range(1.0, 3600.0))
+      ->check(CLI::Range(2.0, 3600.0))
       ->capture_default_str();
-  cmd->add_option("--keyframe-interval", o->keyframe_interval_s, "[s]")
-      ->check(CLI::Range(0.01, 10.0))
-      ->capture_default_str();
-  cmd->add_option("--imu-rate", o->imu_rate_hz, "[Hz]")
-      ->check(CLI::Range(10.0, 10000.0))
+  cmd->add_option("--landmarks", o->landmarks, "number of landmarks")
+      ->check(CLI::Range(10, 100000))
       ->capture_default_str();
   cmd->add_option("--seed", o->seed, "random seed")->capture_default_str();
   cmd->add_flag("--quiet", o->quiet, "print only the summary");
-  cmd->callback([o, exit_code] { *exit_code = runSimulated(*o); });
+  cmd->callback([o, exit_code] { *exit_code = runSimulatedVio(*o); });
 }
 
 }  // namespace mvio::app

@@ -7,5 +7,6 @@ namespace mvio::app {
 /// process exit code.
 void addPreintegrateCommand(CLI::App& app, int* exit_code);
 void addRunCommand(CLI::App& app, int* exit_code);
+void addExperimentCommand(CLI::App& app, int* exit_code);
 
 }  // namespace mvio::app

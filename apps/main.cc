@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   int exit_code = 0;
   mvio::app::addRunCommand(app, &exit_code);
   mvio::app::addPreintegrateCommand(app, &exit_code);
+  mvio::app::addExperimentCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,1 +1,1 @@
-mvio_add_module(sim SOURCES trajectory.cc imu_simulator.cc DEPS mvio::imu)
+mvio_add_module(sim SOURCES trajectory.cc imu_simulator.cc vio_scenario.cc DEPS mvio::imu)

@@ -145,12 +145,21 @@ TEST(CliPreintegrate, BadInputGivesAClearErrorAndNonzeroExit) {
   EXPECT_EQ(r.status, 2) << r.out;
 }
 
-TEST(CliRun, BuiltInSimulationIsConsistent) {
+TEST(CliRun, RunsTheEstimatorOnTheBuiltInSequence) {
+  const Result r = runCli("run --duration 10 --quiet");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("online position RMSE"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("back-end per keyframe"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("nan"), std::string::npos) << r.out;
+}
+
+TEST(CliExperiment, PreintegrationIsConsistent) {
   // 240 intervals: the verdict's 3-sigma band on the mean NEES is +-0.8 (9%).
-  const Result r = runCli("run --duration 120 --quiet");
+  const Result r = runCli("experiment preintegration --duration 120 --quiet");
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_NE(r.out.find("consistent"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("INCONSISTENT"), std::string::npos) << r.out;
+  EXPECT_EQ(runCli("experiment").status, 2);  // a name is required
 }
 
 }  // namespace

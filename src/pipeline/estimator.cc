@@ -1,0 +1,142 @@
+#include <algorithm>
+#include <chrono>
+#include <optional>
+
+#include <fmt/format.h>
+
+#include <mvio/core/error.h>
+#include <mvio/pipeline/estimator.h>
+
+namespace mvio {
+namespace {
+
+Key X(std::size_t i) { return symbol('x', i); }
+Key V(std::size_t i) { return symbol('v', i); }
+Key B(std::size_t i) { return symbol('b', i); }
+
+}  // namespace
+
+Estimator::Estimator(const EstimatorParams& params, Timestamp t0_ns, const NavState& x0,
+                     const ImuBias& b0)
+    : params_(params), isam_(params.isam2), pim_(params.imu, b0), integrated_until_(t0_ns) {
+  Mat15 cov = Mat15::Zero();
+  const auto sq = [](double s) { return s * s; };
+  cov.diagonal() << Vec3::Constant(sq(params.prior_rotation_sigma)),
+      Vec3::Constant(sq(params.prior_position_sigma)),
+      Vec3::Constant(sq(params.prior_velocity_sigma)),
+      Vec3::Constant(sq(params.prior_gyro_bias_sigma)),
+      Vec3::Constant(sq(params.prior_accel_bias_sigma));
+  FactorGraph g;
+  g.emplace<StatePriorFactor>(X(0), V(0), B(0), x0.pose(), x0.velocity(), b0, cov);
+  Values v;
+  v.insert(X(0), x0.pose());
+  v.insert(V(0), x0.velocity());
+  v.insert(B(0), b0);
+  const Isam2Result r = isam_.update(g, v);
+  MVIO_ASSERT(r.ok(), "the prior alone failed: {}", r.message);
+  keyframe_times_.push_back(t0_ns);
+  first_ = estimate(0);
+}
+
+void Estimator::integrateUntil(Timestamp t_ns) {
+  if (last_imu_ && t_ns > integrated_until_) {
+    pim_.integrate(last_imu_->omega_b, last_imu_->acc_b, nsToSeconds(t_ns - integrated_until_));
+    integrated_until_ = t_ns;
+  }
+}
+
+void Estimator::addImu(const ImuSample& s) {
+  if (last_imu_ && s.t_ns <= last_imu_->t_ns) {
+    throw InputError("Estimator::addImu", 0, "t_ns",
+                     fmt::format("IMU timestamp {} does not follow {}", s.t_ns, last_imu_->t_ns));
+  }
+  if (s.t_ns > keyframe_times_.back()) {
+    // The previous sample is held from where integration stopped up to this one.
+    integrateUntil(s.t_ns);
+  }
+  integrated_until_ = std::max(integrated_until_, s.t_ns);
+  last_imu_ = s;
+}
+
+KeyframeEstimate Estimator::addKeyframe(Timestamp t_ns, const std::vector<VisualObservation>& obs) {
+  const auto start = std::chrono::steady_clock::now();
+  if (t_ns <= keyframe_times_.back()) {
+    throw InputError(
+        "Estimator::addKeyframe", 0, "t_ns",
+        fmt::format("keyframe time {} does not follow {}", t_ns, keyframe_times_.back()));
+  }
+  integrateUntil(t_ns);
+  if (pim_.numSamples() < 2) {
+    throw InputError("Estimator::addKeyframe", 0, "imu",
+                     fmt::format("fewer than 2 IMU samples between keyframes at {} and {} ns",
+                                 keyframe_times_.back(), t_ns));
+  }
+  const std::size_t i = keyframe_times_.size() - 1, j = i + 1;
+
+  // Initial values from the IMU prediction off the current estimate of keyframe i.
+  const Pose3 T_i = isam_.estimate<Pose3>(X(i));
+  const Vec3 v_i = isam_.estimate<Vec3>(V(i));
+  const ImuBias b_i = isam_.estimate<ImuBias>(B(i));
+  const NavState pred = pim_.predict(NavState(T_i, v_i), b_i);
+  Values values;
+  values.insert(X(j), pred.pose());
+  values.insert(V(j), pred.velocity());
+  values.insert(B(j), b_i);
+
+  FactorGraph g;
+  g.emplace<ImuFactor>(X(i), V(i), X(j), V(j), B(i), pim_);
+  g.emplace<BiasRandomWalkFactor>(B(i), B(j), pim_.dt(), params_.imu);
+
+  // Structureless factors: a landmark seen from two keyframes gets one; when it gains an
+  // observation its factor is replaced.
+  const double sigma = params_.pixel_sigma / params_.focal_length;
+  std::vector<std::size_t> remove;
+  std::vector<std::uint64_t> added_for;
+  for (const VisualObservation& o : obs) {
+    Landmark& l = landmarks_[o.landmark];
+    l.poses.push_back(X(j));
+    l.xy.push_back(o.xy);
+    if (l.poses.size() < 2) continue;
+    if (l.factor) remove.push_back(*l.factor);
+    g.emplace<StructurelessVisionFactor>(l.poses, l.xy, sigma, params_.T_b_c,
+                                         params_.triangulation);
+    added_for.push_back(o.landmark);
+  }
+  const Isam2Result r = isam_.update(g, values, remove);
+  if (!r.ok()) {
+    for (const VisualObservation& o : obs) {  // undo the bookkeeping
+      Landmark& l = landmarks_[o.landmark];
+      l.poses.pop_back();
+      l.xy.pop_back();
+    }
+    throw InputError("Estimator::addKeyframe", 0, "",
+                     fmt::format("back-end update failed at keyframe {}: {}", j, r.message));
+  }
+  // new_factor_indices follow the order of g: IMU, bias, then one per landmark.
+  for (std::size_t k = 0; k < added_for.size(); ++k) {
+    Landmark& l = landmarks_[added_for[k]];
+    if (!l.factor) ++active_vision_factors_;
+    l.factor = r.new_factor_indices[2 + k];
+  }
+  keyframe_times_.push_back(t_ns);
+  pim_.reset(isam_.estimate<ImuBias>(B(j)));
+  KeyframeEstimate e = estimate(j);
+  e.update = r;
+  e.update_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  return e;
+}
+
+KeyframeEstimate Estimator::estimate(std::size_t i) const {
+  KeyframeEstimate e;
+  e.index = i;
+  e.t_ns = keyframe_times_.at(i);
+  e.T_w_b = isam_.estimate<Pose3>(X(i));
+  e.v_w = isam_.estimate<Vec3>(V(i));
+  e.bias = isam_.estimate<ImuBias>(B(i));
+  e.pose_covariance = isam_.marginalCovariance(X(i));
+  e.vision_factors = active_vision_factors_;
+  return e;
+}
+
+}  // namespace mvio

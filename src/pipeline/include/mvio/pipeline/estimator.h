@@ -1,0 +1,97 @@
+#pragma once
+/// The visual-inertial estimator of Knowl 7 with known data association: keyframe states
+/// [T_w_b, v_w, b]; a preintegrated IMU factor and a bias random-walk factor between
+/// consecutive keyframes; a prior on the first state; one structureless vision factor per
+/// landmark, added once it is seen from two keyframes and replaced as it gains
+/// observations; one iSAM2 update per keyframe. Synchronous and deterministic.
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <vector>
+
+#include <mvio/factors/imu_factor.h>
+#include <mvio/factors/structureless_vision_factor.h>
+#include <mvio/graph/isam2.h>
+
+namespace mvio {
+
+struct EstimatorParams {
+  EstimatorParams() {
+    // Structureless factors are linearised at the triangulation of the current poses: a
+    // loose relinearisation threshold leaves them at the IMU prediction (0.1 gave metres of
+    // drift on the simulated sequence; 0.01 every update gives centimetres).
+    isam2.relinearize_threshold = 0.01;
+    isam2.relinearize_skip = 1;
+    // The largest of n reprojection errors of a good landmark often exceeds 3 sigma.
+    triangulation.max_reprojection_error = 5.0 / focal_length;
+  }
+  ImuParams imu;
+  Pose3 T_b_c;                  ///< camera-IMU extrinsic (camera to body)
+  double pixel_sigma = 1.0;     ///< [px]
+  double focal_length = 450.0;  ///< [px], converts pixel noise to normalised units
+  TriangulationOptions triangulation;
+  Isam2Params isam2;
+  /// Prior standard deviations on the first state: rotation [rad], position [m],
+  /// velocity [m/s], gyro bias [rad/s], accelerometer bias [m/s^2].
+  double prior_rotation_sigma = 1e-3;
+  double prior_position_sigma = 1e-3;
+  double prior_velocity_sigma = 0.05;
+  double prior_gyro_bias_sigma = 0.01;
+  double prior_accel_bias_sigma = 0.1;
+};
+
+struct VisualObservation {
+  std::uint64_t landmark = 0;
+  Vec2 xy = Vec2::Zero();  ///< normalised (undistorted) image coordinates
+};
+
+struct KeyframeEstimate {
+  std::size_t index = 0;
+  Timestamp t_ns = 0;
+  Pose3 T_w_b;
+  Vec3 v_w = Vec3::Zero();
+  ImuBias bias;
+  Mat6 pose_covariance = Mat6::Zero();  ///< marginal, tangent [dphi, dp] at the estimate
+  Isam2Result update;
+  double update_ms = 0.0;  ///< back-end time of this keyframe
+  int vision_factors = 0;  ///< active structureless factors after the update
+};
+
+class Estimator {
+ public:
+  /// Starts at keyframe 0 at `t0_ns` with the prior state (x0, b0).
+  Estimator(const EstimatorParams& params, Timestamp t0_ns, const NavState& x0, const ImuBias& b0);
+
+  /// One IMU sample; timestamps must increase. A sample is held until the next one (or
+  /// the next keyframe time).
+  void addImu(const ImuSample& s);
+  /// A keyframe at t_ns (after the last IMU sample up to it) with its observations.
+  /// Throws InputError if t_ns does not follow the previous keyframe or no IMU covers it.
+  KeyframeEstimate addKeyframe(Timestamp t_ns, const std::vector<VisualObservation>& obs);
+
+  std::size_t numKeyframes() const { return keyframe_times_.size(); }
+  /// Current (smoothed) estimate of keyframe i.
+  KeyframeEstimate estimate(std::size_t i) const;
+  const Isam2& solver() const { return isam_; }
+  const KeyframeEstimate& first() const { return first_; }
+
+ private:
+  struct Landmark {
+    std::vector<Key> poses;
+    std::vector<Vec2> xy;
+    std::optional<std::size_t> factor;
+  };
+  void integrateUntil(Timestamp t_ns);
+
+  EstimatorParams params_;
+  Isam2 isam_;
+  PreintegratedImu pim_;
+  std::optional<ImuSample> last_imu_;
+  Timestamp integrated_until_ = 0;
+  std::vector<Timestamp> keyframe_times_;
+  std::map<std::uint64_t, Landmark> landmarks_;
+  KeyframeEstimate first_;
+  int active_vision_factors_ = 0;
+};
+
+}  // namespace mvio

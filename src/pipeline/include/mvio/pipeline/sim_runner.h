@@ -1,0 +1,39 @@
+#pragma once
+/// Runs the estimator on a simulated sequence (known data association, keyframes every
+/// `keyframe_every` camera frames) and scores it against the simulated truth.
+#include <functional>
+#include <vector>
+
+#include <mvio/pipeline/estimator.h>
+#include <mvio/sim/vio_scenario.h>
+
+namespace mvio {
+
+struct KeyframeError {
+  Timestamp t_ns = 0;
+  double position_m = 0.0;    ///< |p_est - p_true|
+  double rotation_deg = 0.0;  ///< |Log(R_est^T R_true)|
+  double nees = 0.0;          ///< 6-D pose NEES (Knowl 10) against the marginal covariance
+};
+
+struct SimRunResult {
+  std::vector<KeyframeEstimate> online;    ///< each keyframe as estimated when it was added
+  std::vector<KeyframeEstimate> smoothed;  ///< the final estimate of every keyframe
+  std::vector<KeyframeError> online_error;
+  std::vector<KeyframeError> smoothed_error;
+  double online_position_rmse_m = 0.0, smoothed_position_rmse_m = 0.0;
+  double online_rotation_rmse_deg = 0.0, smoothed_rotation_rmse_deg = 0.0;
+  double mean_nees = 0.0;  ///< online pose NEES averaged over the keyframes
+  double distance_m = 0.0;
+  double backend_ms_median = 0.0, backend_ms_p99 = 0.0;
+  double wall_s = 0.0;  ///< estimator time for the whole sequence
+};
+
+/// The 6-D pose error of Knowl 10: [Log(R_est^T R_true), R_est^T (p_est - p_true)].
+Vec6 poseError(const Pose3& estimate, const Pose3& truth);
+
+SimRunResult runSimulatedSequence(
+    const sim::VioScenario& scenario, const EstimatorParams& params, int keyframe_every = 10,
+    const std::function<void(const KeyframeEstimate&)>& on_keyframe = {});
+
+}  // namespace mvio

@@ -1,0 +1,80 @@
+// The estimator end to end on a short simulated sequence (the paper's scenario, known data
+// association): accuracy against the truth, a sane NEES, determinism, and bad input.
+#include <gtest/gtest.h>
+
+#include <mvio/core/error.h>
+#include <mvio/pipeline/sim_runner.h>
+
+namespace mvio {
+namespace {
+
+EstimatorParams paramsFor(const sim::VioScenario& sc) {
+  EstimatorParams ep;
+  ep.imu = sc.params.imu;
+  ep.T_b_c = sc.T_b_c;
+  ep.pixel_sigma = sc.params.pixel_sigma;
+  ep.focal_length = sc.params.focal;
+  return ep;
+}
+
+sim::VioScenario shortScenario(std::uint64_t seed = 1) {
+  sim::VioScenarioParams sp;
+  sp.duration_s = 20.0;
+  sp.seed = seed;
+  return sim::makeVioScenario(sp);
+}
+
+TEST(Estimator, TracksTheSimulatedTrajectory) {
+  const sim::VioScenario sc = shortScenario();
+  const SimRunResult r = runSimulatedSequence(sc, paramsFor(sc));
+  std::cout << "20 s (" << r.distance_m << " m): online RMSE " << r.online_position_rmse_m
+            << " m / " << r.online_rotation_rmse_deg << " deg, smoothed "
+            << r.smoothed_position_rmse_m << " m, mean NEES " << r.mean_nees << ", back-end median "
+            << r.backend_ms_median << " ms\n";
+  ASSERT_EQ(r.online.size(), 41u);  // keyframes every 0.5 s
+  // Measured 0.09 m online over 30 m (GTSAM's pipeline reaches about 0.12 m over 120 m on a
+  // scenario like this); an estimator without working vision factors drifts by metres.
+  EXPECT_LT(r.online_position_rmse_m, 0.2);
+  EXPECT_LT(r.smoothed_position_rmse_m, 0.2);
+  EXPECT_LT(r.online_rotation_rmse_deg, 0.5);
+  // NEES of a 6-D error averages 6 if the covariance is right; a broken covariance is off by
+  // orders of magnitude. (The 50-run consistency test is the experiment of issue 4.)
+  EXPECT_GT(r.mean_nees, 1.0);
+  EXPECT_LT(r.mean_nees, 20.0);
+  // The biases are estimated, not just held: the gyro bias is closer to the truth at the end
+  // than the zero-error start allows to drift.
+  const ImuBias truth_end = sc.trueBias(r.smoothed.back().t_ns);
+  EXPECT_LT((r.smoothed.back().bias.gyro() - truth_end.gyro()).norm(), 0.005);
+  for (const auto& e : r.online) {
+    ASSERT_TRUE(e.T_w_b.translation().allFinite());
+    ASSERT_TRUE(e.pose_covariance.allFinite());
+  }
+}
+
+TEST(Estimator, IsDeterministic) {
+  const sim::VioScenario sc = shortScenario(3);
+  const SimRunResult a = runSimulatedSequence(sc, paramsFor(sc));
+  const SimRunResult b = runSimulatedSequence(sc, paramsFor(sc));
+  ASSERT_EQ(a.smoothed.size(), b.smoothed.size());
+  for (std::size_t i = 0; i < a.smoothed.size(); ++i) {
+    EXPECT_EQ(a.smoothed[i].T_w_b.translation(), b.smoothed[i].T_w_b.translation()) << i;
+    EXPECT_EQ(a.smoothed[i].T_w_b.rotation().matrix(), b.smoothed[i].T_w_b.rotation().matrix())
+        << i;
+  }
+}
+
+TEST(Estimator, RefusesOutOfOrderInput) {
+  const sim::VioScenario sc = shortScenario();
+  Estimator est(paramsFor(sc), 0, sc.truth(0), sc.trueBias(0));
+  est.addImu(sc.imu.samples[0]);
+  est.addImu(sc.imu.samples[1]);
+  EXPECT_THROW(est.addImu(sc.imu.samples[0]), InputError);
+  // A keyframe with fewer than 2 IMU samples since the last one.
+  EXPECT_THROW(est.addKeyframe(secondsToNs(0.004), {}), InputError);
+  for (std::size_t k = 2; k <= 100; ++k) est.addImu(sc.imu.samples[k]);
+  EXPECT_NO_THROW(est.addKeyframe(sc.imu.samples[100].t_ns, {}));
+  EXPECT_THROW(est.addKeyframe(sc.imu.samples[50].t_ns, {}), InputError);  // backwards
+}
+
+}  // namespace
+}  // namespace mvio
