@@ -72,15 +72,17 @@ VecX StructurelessVisionFactor::unwhitenedError(const Values& x, std::vector<Mat
   VecX r = VecX::Zero(m);
   if (J) J->assign(n, MatX::Zero(m, 6));
   if (!L.landmark.valid()) return r;
-  // Left null space of E by Householder QR: the last 2n - 3 columns of Q.
+  // Left null space of E by Householder QR, E = Q [R; 0]: the last 2n - 3 rows of Q^T e and
+  // Q^T F are E_perp^T e and E_perp^T F. Q^T is applied as Householder reflections, never
+  // formed (it is 2n x 2n).
   Eigen::HouseholderQR<MatX> qr(L.E);
-  const MatX Q = qr.householderQ();
-  const auto E_perp = Q.rightCols(2 * n - 3);
-  r = E_perp.transpose() * L.e;
+  MatX eF(2 * n, 1 + 6 * n);
+  eF.col(0) = L.e;
+  eF.rightCols(6 * n) = L.F;
+  eF.applyOnTheLeft(qr.householderQ().adjoint());
+  r = eF.col(0).tail(m);
   if (J) {
-    for (std::size_t i = 0; i < n; ++i) {
-      (*J)[i] = E_perp.transpose() * L.F.middleCols(6 * i, 6);
-    }
+    for (std::size_t i = 0; i < n; ++i) (*J)[i] = eF.block(3, 1 + 6 * i, m, 6);
   }
   if (!r.allFinite()) {  // not expected after a valid triangulation; never pass NaN on
     last_.status = TriangulationStatus::kDegenerate;
@@ -88,6 +90,50 @@ VecX StructurelessVisionFactor::unwhitenedError(const Values& x, std::vector<Mat
     if (J) J->assign(n, MatX::Zero(m, 6));
   }
   return r;
+}
+
+bool StructurelessVisionFactor::linearizeHessian(const Values& x, MatX* H, VecX* g) const {
+  const std::size_t n = xy_.size();
+  const Linearization L = linearizeFull(x);
+  last_ = L.landmark;
+  H->setZero(6 * n, 6 * n);
+  g->setZero(6 * n);
+  if (!L.landmark.valid()) return true;  // no information
+  Mat3 EtE = Mat3::Zero();
+  Vec3 Ete = Vec3::Zero();
+  std::vector<MatRC<6, 3>> FtE(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto Ei = L.E.block<2, 3>(2 * i, 0);
+    const auto Fi = L.F.block<2, 6>(2 * i, 6 * i);
+    const auto ei = L.e.segment<2>(2 * i);
+    EtE += Ei.transpose() * Ei;
+    Ete += Ei.transpose() * ei;
+    FtE[i] = Fi.transpose() * Ei;
+    H->block<6, 6>(6 * i, 6 * i) = Fi.transpose() * Fi;
+    g->segment<6>(6 * i) = -(Fi.transpose() * ei);
+  }
+  const Mat3 M = EtE.inverse();
+  const Vec3 MEte = M * Ete;
+  for (std::size_t i = 0; i < n; ++i) {
+    const MatRC<6, 3> FtEM = FtE[i] * M;
+    g->segment<6>(6 * i) += FtE[i] * MEte;
+    for (std::size_t j = 0; j < n; ++j) {
+      H->block<6, 6>(6 * i, 6 * j) -= FtEM * FtE[j].transpose();
+    }
+  }
+  if (robustLoss().type != RobustLoss::Type::kNone) {
+    // ||E_perp^T e||^2 = e^T e - (E^T e)^T M (E^T e).
+    const double e2 = std::max(0.0, L.e.squaredNorm() - Ete.dot(MEte));
+    const double w = robustLoss().weight(std::sqrt(e2));
+    *H *= w;
+    *g *= w;
+  }
+  if (!H->allFinite() || !g->allFinite()) {
+    last_.status = TriangulationStatus::kDegenerate;
+    H->setZero();
+    g->setZero();
+  }
+  return true;
 }
 
 }  // namespace mvio

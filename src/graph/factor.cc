@@ -40,6 +40,23 @@ bool Factor::linearizeFinite(const Values& x, VecX* r, std::vector<MatX>* J) con
   return finite;
 }
 
+bool Factor::linearizeHessian(const Values& x, MatX* H, VecX* g) const {
+  std::vector<MatX> J;
+  VecX r;
+  if (!linearizeFinite(x, &r, &J)) return false;
+  Eigen::Index n = 0;
+  for (const MatX& b : J) n += b.cols();
+  MatX A(r.size(), n);
+  Eigen::Index c = 0;
+  for (const MatX& b : J) {
+    A.middleCols(c, b.cols()) = b;
+    c += b.cols();
+  }
+  H->noalias() = A.transpose() * A;
+  g->noalias() = -(A.transpose() * r);
+  return true;
+}
+
 std::string Factor::keysToString() const {
   std::string out;
   for (Key k : keys_) out += (out.empty() ? "" : ", ") + keyToString(k);

@@ -154,28 +154,14 @@ std::vector<Key> Isam2::rootFrontals(Key key) const {
 
 bool Isam2::linearizeFactor(std::size_t i, std::string* why) {
   const auto& f = graph_.factors()[i];
-  std::vector<MatX> J;
-  VecX r;
-  if (!f->linearizeFinite(theta_, &r, &J)) {
+  auto h = std::make_shared<HessianFactor>();
+  if (!f->linearizeHessian(theta_, &h->H, &h->g) || !h->H.allFinite() || !h->g.allFinite()) {
     *why = fmt::format("factor {} on {} is not finite at the linearisation point", i,
                        f->keysToString());
     return false;
   }
-  auto h = std::make_shared<HessianFactor>();
   h->keys = f->keys();
-  int n = 0;
-  for (const MatX& b : J) {
-    h->dims.push_back(static_cast<int>(b.cols()));
-    n += static_cast<int>(b.cols());
-  }
-  MatX A(r.size(), n);
-  int c = 0;
-  for (const MatX& b : J) {
-    A.middleCols(c, b.cols()) = b;
-    c += static_cast<int>(b.cols());
-  }
-  h->H.noalias() = A.transpose() * A;
-  h->g.noalias() = -(A.transpose() * r);
+  for (Key k : h->keys) h->dims.push_back(theta_.dim(k));
   linear_[i] = std::move(h);
   return true;
 }

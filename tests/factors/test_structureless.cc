@@ -79,6 +79,16 @@ TEST(StructurelessVisionFactor, NormalEquationsAreTheSchurComplementOfTheLandmar
         L.F.transpose() * L.e - L.F.transpose() * L.E * EtE_inv * L.E.transpose() * L.e;
     EXPECT_LT((A.transpose() * A - H_schur).norm(), 1e-8 * H_schur.norm()) << n;
     EXPECT_LT((A.transpose() * r - g_schur).norm(), 1e-8 * std::max(1.0, g_schur.norm())) << n;
+    // The closed-form information equals it too (and the default A^T A of the base class).
+    MatX H;
+    VecX g;
+    ASSERT_TRUE(f.linearizeHessian(s.poses, &H, &g));
+    EXPECT_LT((H - H_schur).norm(), 1e-8 * H_schur.norm()) << n;
+    EXPECT_LT((g + g_schur).norm(), 1e-8 * std::max(1.0, g_schur.norm())) << n;
+    MatX H0;
+    VecX g0;
+    ASSERT_TRUE(f.Factor::linearizeHessian(s.poses, &H0, &g0));
+    EXPECT_LT((H - H0).norm(), 1e-8 * H0.norm()) << n;
   }
 }
 

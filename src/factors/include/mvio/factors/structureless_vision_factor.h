@@ -33,6 +33,12 @@ class StructurelessVisionFactor : public Factor {
   /// Jacobian blocks E_perp^T F_i, 2n-3 x 6 for each pose.
   VecX unwhitenedError(const Values& x, std::vector<MatX>* J = nullptr) const override;
 
+  /// The Schur complement of the landmark directly, from the block structure of F (each
+  /// observation touches one pose): H_ij = [i = j] F_i^T F_i - F_i^T E_i M E_j^T F_j,
+  /// g_i = -(F_i^T e_i - F_i^T E_i M E^T e), M = (E^T E)^-1. Equal to the default A^T A of
+  /// the null-space form, at O(n^2) instead of O(n^3) cost.
+  bool linearizeHessian(const Values& x, MatX* H, VecX* g) const override;
+
   /// The outcome of the last triangulation (at the last evaluation).
   TriangulationStatus status() const { return last_.status; }
   const TriangulationResult& lastTriangulation() const { return last_; }

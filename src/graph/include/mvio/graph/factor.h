@@ -43,6 +43,13 @@ class Factor {
   VecX linearize(const Values& x, std::vector<MatX>* J = nullptr) const;
   /// rho(||W r(x)||): 0.5 ||W r(x)||^2 without a robust loss.
   double error(const Values& x) const;
+  /// The Gauss-Newton information form of the whitened linearisation over the factor's
+  /// variables (in key order): H = A^T A and g = -A^T r with A = [W J_1 ... W J_n], r = W r
+  /// (robust weights included). The default builds it from linearize(); factors with a
+  /// cheaper closed form (the structureless vision factor's Schur complement) override it.
+  /// Returns false if anything is not finite.
+  virtual bool linearizeHessian(const Values& x, MatX* H, VecX* g) const;
+
   /// linearize() that returns false when the residual or a Jacobian is not finite.
   bool linearizeFinite(const Values& x, VecX* r, std::vector<MatX>* J) const;
   /// "(x1, v1, b1)": the factor's variables, for messages.
