@@ -68,29 +68,10 @@ TEST(Isam2, EqualsTheBatchOptimumAfterEveryUpdateWithFullRelinearization) {
 
 // The dense Gauss-Newton step of all factors linearised at `theta`.
 std::map<Key, VecX> denseStep(const FactorGraph& g, const Values& theta) {
-  std::map<Key, int> off;
-  int n = 0;
-  theta.forEachKey([&](Key k) {
-    off[k] = n;
-    n += theta.dim(k);
-  });
-  MatX H = MatX::Zero(n, n);
-  VecX b = VecX::Zero(n);
-  for (const auto& f : g.factors()) {
-    if (!f) continue;
-    std::vector<MatX> J;
-    const VecX r = f->linearize(theta, &J);
-    for (std::size_t a = 0; a < f->keys().size(); ++a) {
-      b.segment(off[f->keys()[a]], J[a].cols()) -= J[a].transpose() * r;
-      for (std::size_t c = 0; c < f->keys().size(); ++c) {
-        H.block(off[f->keys()[a]], off[f->keys()[c]], J[a].cols(), J[c].cols()) +=
-            J[a].transpose() * J[c];
-      }
-    }
-  }
-  const VecX d = H.ldlt().solve(b);
+  const testing::DenseSystem sys = testing::denseSystem(g, theta);
+  const VecX d = sys.H.ldlt().solve(sys.g);
   std::map<Key, VecX> out;
-  for (const auto& [k, o] : off) out[k] = d.segment(o, theta.dim(k));
+  for (const auto& [k, o] : sys.offset) out[k] = d.segment(o, theta.dim(k));
   return out;
 }
 
@@ -154,26 +135,11 @@ TEST(Isam2, MarginalCovarianceEqualsTheInverseBatchInformation) {
     ASSERT_TRUE(isam.update(chain.factors[i], chain.initial[i]).ok());
   // Dense information J^T J at iSAM2's linearisation point.
   const Values& theta = isam.linearizationPoint();
-  std::map<Key, int> off;
-  int n = 0;
+  const testing::DenseSystem sys = testing::denseSystem(isam.factors(), theta);
+  const auto& off = sys.offset;
+  const MatX cov = sys.H.inverse();
   theta.forEachKey([&](Key k) {
-    off[k] = n;
-    n += theta.dim(k);
-  });
-  MatX H = MatX::Zero(n, n);
-  for (const auto& f : isam.factors().factors()) {
-    std::vector<MatX> J;
-    f->linearize(theta, &J);
-    for (std::size_t a = 0; a < f->keys().size(); ++a) {
-      for (std::size_t b = 0; b < f->keys().size(); ++b) {
-        H.block(off[f->keys()[a]], off[f->keys()[b]], J[a].cols(), J[b].cols()) +=
-            J[a].transpose() * J[b];
-      }
-    }
-  }
-  const MatX cov = H.inverse();
-  theta.forEachKey([&](Key k) {
-    const MatX expected = cov.block(off[k], off[k], theta.dim(k), theta.dim(k));
+    const MatX expected = cov.block(off.at(k), off.at(k), theta.dim(k), theta.dim(k));
     const MatX got = isam.marginalCovariance(k);
     EXPECT_LT((got - expected).norm(), 1e-8 * expected.norm()) << keyToString(k);
   });
@@ -194,27 +160,12 @@ TEST(Isam2, MarginalCovarianceStaysAccurateDeepInALongChain) {
   }
   EXPECT_GT(isam.cliqueDepth(V(2)), 100);
   const Values& theta = isam.linearizationPoint();
-  std::map<Key, int> off;
-  int n = 0;
-  theta.forEachKey([&](Key k) {
-    off[k] = n;
-    n += theta.dim(k);
-  });
-  MatX H = MatX::Zero(n, n);
-  for (const auto& f : isam.factors().factors()) {
-    std::vector<MatX> J;
-    f->linearize(theta, &J);
-    for (std::size_t a = 0; a < f->keys().size(); ++a) {
-      for (std::size_t b = 0; b < f->keys().size(); ++b) {
-        H.block(off[f->keys()[a]], off[f->keys()[b]], J[a].cols(), J[b].cols()) +=
-            J[a].transpose() * J[b];
-      }
-    }
-  }
-  const MatX cov = H.ldlt().solve(MatX::Identity(n, n));
+  const testing::DenseSystem sys = testing::denseSystem(isam.factors(), theta);
+  const auto& off = sys.offset;
+  const MatX cov = sys.H.ldlt().solve(MatX::Identity(sys.H.rows(), sys.H.cols()));
   double worst = 0.0;
   for (Key k : {V(2), X(2), B(2), V(30), X(59), V(59)}) {
-    const MatX expected = cov.block(off[k], off[k], theta.dim(k), theta.dim(k));
+    const MatX expected = cov.block(off.at(k), off.at(k), theta.dim(k), theta.dim(k));
     const MatX got = isam.marginalCovariance(k);
     worst = std::max(worst, (got - expected).norm() / expected.norm());
     EXPECT_GT(Eigen::SelfAdjointEigenSolver<MatX>(got).eigenvalues().minCoeff(), 0.0);

@@ -51,6 +51,39 @@ inline Values denseGaussNewton(const FactorGraph& g, Values x, int max_iteration
   return x;
 }
 
+/// The Gauss-Newton system of every factor linearised at `x`, dense, with the variables'
+/// offsets (in key order): H = J^T J, g = -J^T r.
+struct DenseSystem {
+  std::map<Key, int> offset;
+  MatX H;
+  VecX g;
+};
+
+inline DenseSystem denseSystem(const FactorGraph& g, const Values& x) {
+  DenseSystem s;
+  int n = 0;
+  x.forEachKey([&](Key k) {
+    s.offset[k] = n;
+    n += x.dim(k);
+  });
+  s.H = MatX::Zero(n, n);
+  s.g = VecX::Zero(n);
+  for (const auto& f : g.factors()) {
+    if (!f) continue;
+    std::vector<MatX> J;
+    const VecX r = f->linearize(x, &J);
+    for (std::size_t a = 0; a < f->keys().size(); ++a) {
+      const int oa = s.offset.at(f->keys()[a]);
+      s.g.segment(oa, J[a].cols()) -= J[a].transpose() * r;
+      for (std::size_t b = 0; b < f->keys().size(); ++b) {
+        s.H.block(oa, s.offset.at(f->keys()[b]), J[a].cols(), J[b].cols()) +=
+            J[a].transpose() * J[b];
+      }
+    }
+  }
+  return s;
+}
+
 /// max over variables and components of |local(a_k, b_k)|.
 inline double maxDifference(const Values& a, const Values& b) {
   double m = 0.0;
