@@ -326,6 +326,11 @@ Isam2Result Isam2::update(const FactorGraph& new_factors, const Values& new_valu
   std::unordered_set<Key> relin_keys;
   if (params_.enable_relinearization && update_count_ % params_.relinearize_skip == 0) {
     for (const auto& [k, d] : delta_) {
+      auto per = params_.relinearize_thresholds.find(symbolChr(k));
+      if (per != params_.relinearize_thresholds.end() && per->second.size() == d.value.size()) {
+        if ((d.value.cwiseAbs().array() > per->second.array()).any()) relin_keys.insert(k);
+        continue;
+      }
       const double n = infNorm(d.value);
       if (n > params_.relinearize_threshold || (params_.relinearize_threshold == 0.0 && n > 0.0)) {
         relin_keys.insert(k);

@@ -121,6 +121,36 @@ TEST(Isam2, StaysCloseToBatchWithThresholdRelinearization) {
   EXPECT_LT(diff, 0.02);
 }
 
+TEST(Isam2, PerTypeThresholdsDecideWhichVariablesAreRelinearised) {
+  testing::ChainOptions o;
+  o.keyframes = 15;
+  o.links_back = 5;
+  const testing::ImuChain chain = testing::makeImuChain(o);
+  const double never = 1e9;
+  Isam2Params p;
+  p.relinearize_skip = 1;
+  p.relinearize_thresholds['x'] = (VecX(6) << 1e-6, 1e-6, 1e-6, never, never, never).finished();
+  p.relinearize_thresholds['v'] = VecX::Constant(3, never);
+  p.relinearize_thresholds['b'] = VecX::Constant(6, never);
+  Isam2 isam(p);
+  int relinearised = 0;
+  for (int i = 0; i < o.keyframes; ++i) {
+    const Isam2Result r = isam.update(chain.factors[i], chain.initial[i]);
+    ASSERT_TRUE(r.ok()) << r.message;
+    for (Key k : r.relinearized_keys) {
+      EXPECT_EQ(symbolChr(k), 'x') << keyToString(k);  // only poses, by their rotation
+      ++relinearised;
+    }
+  }
+  EXPECT_GT(relinearised, 0);
+  // With every threshold out of reach nothing is relinearised.
+  p.relinearize_thresholds['x'] = VecX::Constant(6, never);
+  Isam2 none(p);
+  for (int i = 0; i < o.keyframes; ++i) {
+    EXPECT_EQ(none.update(chain.factors[i], chain.initial[i]).variables_relinearized, 0);
+  }
+}
+
 TEST(Isam2, MarginalCovarianceEqualsTheInverseBatchInformation) {
   testing::ChainOptions o;
   o.keyframes = 6;

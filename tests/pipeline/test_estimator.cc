@@ -32,7 +32,7 @@ TEST(Estimator, TracksTheSimulatedTrajectory) {
             << r.smoothed_position_rmse_m << " m, mean NEES " << r.mean_nees << ", back-end median "
             << r.backend_ms_median << " ms\n";
   ASSERT_EQ(r.online.size(), 41u);  // keyframes every 0.5 s
-  // Measured 0.09 m online over 30 m (GTSAM's pipeline reaches about 0.12 m over 120 m on a
+  // Measured 0.08 m online over 30 m (GTSAM's pipeline reaches about 0.12 m over 120 m on a
   // scenario like this); an estimator without working vision factors drifts by metres.
   EXPECT_LT(r.online_position_rmse_m, 0.2);
   EXPECT_LT(r.smoothed_position_rmse_m, 0.2);

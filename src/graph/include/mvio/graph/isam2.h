@@ -22,6 +22,7 @@
 ///  7. partial back-substitution (wildfire) from the root.
 /// A failed update (an unconstrained variable, a non-finite factor) changes nothing and is
 /// reported in the result.
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -36,6 +37,11 @@ struct Isam2Params {
   /// Relinearise variable j when max_i |Delta_j[i]| exceeds this (tangent units: rad for
   /// rotations, m for positions, ...). 0 relinearises every variable that moved.
   double relinearize_threshold = 0.1;
+  /// Per-component thresholds for the variables whose key character is listed (e.g. 'x' ->
+  /// 3 rotation then 3 position thresholds for poses), replacing the scalar one: rotation
+  /// and translation have different units. A variable is relinearised when any component
+  /// of Delta exceeds its threshold.
+  std::map<char, VecX> relinearize_thresholds;
   /// Check for relinearisation every this many updates (1 = every update).
   int relinearize_skip = 10;
   bool enable_relinearization = true;

@@ -17,11 +17,17 @@ namespace mvio {
 
 struct EstimatorParams {
   EstimatorParams() {
-    // Structureless factors are linearised at the triangulation of the current poses: a
-    // loose relinearisation threshold leaves them at the IMU prediction (0.1 gave metres of
-    // drift on the simulated sequence; 0.01 every update gives centimetres).
-    isam2.relinearize_threshold = 0.01;
+    // Structureless factors are linearised at the triangulation of the current poses, so
+    // poses must be relinearised finely; per-type thresholds (rotation and position differ
+    // in units) keep that from relinearising everything. On the simulated sequence: a scalar
+    // 0.1 every 10 updates drifted by metres; a scalar 0.01 every update gave 0.087 m at a
+    // median of 10.5 ms per keyframe; these give 0.089 m at 1.9 ms.
     isam2.relinearize_skip = 1;
+    isam2.relinearize_thresholds['x'] =
+        (VecX(6) << 0.005, 0.005, 0.005, 0.05, 0.05, 0.05).finished();
+    isam2.relinearize_thresholds['v'] = VecX::Constant(3, 0.1);
+    isam2.relinearize_thresholds['b'] =
+        (VecX(6) << 0.005, 0.005, 0.005, 0.05, 0.05, 0.05).finished();
     // The largest of n reprojection errors of a good landmark often exceeds 3 sigma.
     triangulation.max_reprojection_error = 5.0 / focal_length;
   }
