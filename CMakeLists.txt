@@ -36,6 +36,7 @@ add_subdirectory(src/factors)
 add_subdirectory(src/io)
 add_subdirectory(src/sim)
 add_subdirectory(src/pipeline)
+add_subdirectory(src/experiments)
 add_subdirectory(apps)
 
 if(MVIO_BUILD_TESTS)

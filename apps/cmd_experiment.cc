@@ -6,8 +6,11 @@
 #include <iostream>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
+#include <mvio/experiments/bias_correction.h>
 #include <mvio/imu/preintegration.h>
+#include <mvio/io/output.h>
 #include <mvio/sim/imu_simulator.h>
 
 #include "commands.h"
@@ -104,6 +107,71 @@ int runPreintegrationExperiment(const PreintegrationExperimentOptions& o) {
   return 0;
 }
 
+struct BiasCorrectionOptions {
+  std::string out;
+  BiasCorrectionParams params;
+};
+
+int runBiasCorrection(const BiasCorrectionOptions& o) {
+  const BiasCorrectionResult r = runBiasCorrectionExperiment(o.params);
+  std::string csv =
+      "bias_change,rotation_error_deg,velocity_error_mps,position_error_m,"
+      "uncorrected_rotation_deg,uncorrected_velocity_mps,uncorrected_position_m\n";
+  fmt::print("{:>10} {:>14} {:>14} {:>14}   (first-order correction vs integrating again)\n",
+             "|db|", "rot [deg]", "vel [m/s]", "pos [m]");
+  std::vector<double> x, er, ev, ep, ur, uv, up;
+  for (const auto& row : r.rows) {
+    csv += fmt::format("{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}\n", row.size,
+                       row.rotation_deg, row.velocity_mps, row.position_m,
+                       row.uncorrected_rotation_deg, row.uncorrected_velocity_mps,
+                       row.uncorrected_position_m);
+    fmt::print("{:10.2e} {:14.3e} {:14.3e} {:14.3e}\n", row.size, row.rotation_deg,
+               row.velocity_mps, row.position_m);
+    x.push_back(row.size);
+    er.push_back(row.rotation_deg);
+    ev.push_back(row.velocity_mps);
+    ep.push_back(row.position_m);
+    ur.push_back(row.uncorrected_rotation_deg);
+    uv.push_back(row.uncorrected_velocity_mps);
+    up.push_back(row.uncorrected_position_m);
+  }
+  fmt::print(
+      "log-log slopes (2 = second-order error): rotation {:.2f}, velocity {:.2f}, "
+      "position {:.2f}\n",
+      r.slope_rotation, r.slope_velocity, r.slope_position);
+  PlotOptions po;
+  po.title = fmt::format("First-order bias correction vs integrating again ({:.1f} s, {:.0f} Hz)",
+                         o.params.interval_s, o.params.imu_rate_hz);
+  po.x_label = "size of the bias change |db|";
+  po.y_label = "error (deg, m/s, m)";
+  po.log_x = po.log_y = true;
+  const std::string svg = svgLinePlot({{"rotation [deg]", x, er, false, 0},
+                                       {"velocity [m/s]", x, ev, false, 1},
+                                       {"position [m]", x, ep, false, 2},
+                                       {"rotation, uncorrected", x, ur, true, 0},
+                                       {"velocity, uncorrected", x, uv, true, 1},
+                                       {"position, uncorrected", x, up, true, 2}},
+                                      po);
+  nlohmann::ordered_json j;
+  j["experiment"] = "bias-correction";
+  j["interval_s"] = o.params.interval_s;
+  j["imu_rate_hz"] = o.params.imu_rate_hz;
+  j["directions_per_size"] = o.params.directions;
+  j["seed"] = o.params.seed;
+  j["bias_change"] = x;
+  j["rotation_error_deg"] = er;
+  j["velocity_error_mps"] = ev;
+  j["position_error_m"] = ep;
+  j["slope_rotation"] = r.slope_rotation;
+  j["slope_velocity"] = r.slope_velocity;
+  j["slope_position"] = r.slope_position;
+  writeFileAtomically(o.out + "/bias_correction.csv", csv);
+  writeFileAtomically(o.out + "/bias_correction.svg", svg);
+  writeFileAtomically(o.out + "/summary.json", j.dump(2) + "\n");
+  fmt::print("wrote {0}/bias_correction.csv, {0}/bias_correction.svg, {0}/summary.json\n", o.out);
+  return 0;
+}
+
 }  // namespace
 
 void addExperimentCommand(CLI::App& app, int* exit_code) {
@@ -126,6 +194,21 @@ void addExperimentCommand(CLI::App& app, int* exit_code) {
   pre->add_option("--seed", o->seed, "random seed")->capture_default_str();
   pre->add_flag("--quiet", o->quiet, "print only the summary");
   pre->callback([o, exit_code] { *exit_code = runPreintegrationExperiment(*o); });
+
+  auto b = std::make_shared<BiasCorrectionOptions>();
+  CLI::App* bc = cmd->add_subcommand(
+      "bias-correction",
+      "The error of the first-order bias correction against integrating again, as a function "
+      "of the size of the bias change (paper Section VIII-A4).");
+  bc->add_option("--out", b->out, "output folder")->required();
+  bc->add_option("--directions", b->params.directions, "random directions per size")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  bc->add_option("--interval", b->params.interval_s, "preintegration interval [s]")
+      ->check(CLI::Range(0.05, 60.0))
+      ->capture_default_str();
+  bc->add_option("--seed", b->params.seed, "random seed")->capture_default_str();
+  bc->callback([b, exit_code] { *exit_code = runBiasCorrection(*b); });
 }
 
 }  // namespace mvio::app

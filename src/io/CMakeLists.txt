@@ -1,1 +1,1 @@
-mvio_add_module(io SOURCES csv.cc euroc.cc DEPS mvio::imu PRIVATE_DEPS yaml-cpp)
+mvio_add_module(io SOURCES csv.cc euroc.cc output.cc DEPS mvio::imu PRIVATE_DEPS yaml-cpp)

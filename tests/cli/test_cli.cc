@@ -3,6 +3,8 @@
 // simulation.
 #include <array>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <string>
 
 #include <fmt/format.h>
@@ -160,6 +162,32 @@ TEST(CliExperiment, PreintegrationIsConsistent) {
   EXPECT_NE(r.out.find("consistent"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("INCONSISTENT"), std::string::npos) << r.out;
   EXPECT_EQ(runCli("experiment").status, 2);  // a name is required
+}
+
+TEST(CliExperiment, BiasCorrectionWritesItsResults) {
+  testing::TempDir dir;
+  const std::string out = (dir.path() / "bc").string();
+  const Result r = runCli(fmt::format("experiment bias-correction --out '{}' --directions 5", out));
+  ASSERT_EQ(r.status, 0) << r.out;
+  std::ifstream in(out + "/summary.json");
+  ASSERT_TRUE(in.good()) << r.out;
+  const auto j = nlohmann::json::parse(in);
+  // The first-order correction leaves a second-order error (paper Section VIII-A4).
+  EXPECT_NEAR(j.at("slope_position").get<double>(), 2.0, 0.2);
+  EXPECT_NEAR(j.at("slope_rotation").get<double>(), 2.0, 0.2);
+  EXPECT_EQ(j.at("bias_change").size(), 13u);
+  std::ifstream svg(out + "/bias_correction.svg");
+  std::string head;
+  std::getline(svg, head);
+  EXPECT_EQ(head.rfind("<svg", 0), 0u) << head;
+  std::ifstream csv(out + "/bias_correction.csv");
+  int lines = 0;
+  for (std::string l; std::getline(csv, l);) ++lines;
+  EXPECT_EQ(lines, 14);  // header + 13 sizes
+  // Nothing half-written is left behind.
+  for (const auto& e : std::filesystem::directory_iterator(out)) {
+    EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos) << e.path();
+  }
 }
 
 }  // namespace

@@ -1,9 +1,16 @@
 // EuRoC readers: valid files, and every kind of bad input with an error that names the file,
 // the line and the field.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
 #include <gtest/gtest.h>
 
 #include <mvio/core/error.h>
 #include <mvio/io/euroc.h>
+#include <mvio/io/output.h>
 
 #include "testing/temp_dir.h"
 
@@ -201,6 +208,39 @@ TEST(ImuSensorYaml, MissingOrBadKeysNameTheKey) {
     EXPECT_EQ(e.field(), "gyroscope_noise_density");
     EXPECT_NE(std::string(e.what()).find("not a number"), std::string::npos);
   }
+}
+
+TEST(Output, AtomicWriteReplacesTheWholeFileAndLeavesNoTemporary) {
+  testing::TempDir dir;
+  const std::string f = (dir.path() / "sub" / "out.txt").string();
+  writeFileAtomically(f, std::string(10000, 'a'));
+  writeFileAtomically(f, "short\n");
+  std::ifstream in(f);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  EXPECT_EQ(ss.str(), "short\n");
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir.path() / "sub")) {
+    (void)e;
+    ++files;
+  }
+  EXPECT_EQ(files, 1);
+  // An unwritable target is an InputError naming it, not a crash.
+  EXPECT_THROW(writeFileAtomically("/proc/mvio-cannot-write/x.txt", "x"), InputError);
+}
+
+TEST(Output, SvgPlotSkipsPointsALogAxisCannotShow) {
+  PlotOptions o;
+  o.log_y = true;
+  const std::string svg = svgLinePlot({{"a", {1, 2, 3}, {1.0, -1.0, std::nan("")}, false, -1}}, o);
+  EXPECT_EQ(svg.rfind("<svg", 0), 0u);
+  EXPECT_NE(svg.find("</svg>"), std::string::npos);
+  EXPECT_EQ(svg.find("nan"), std::string::npos);
+  // One plotted point only (the other two are not positive / not finite).
+  const auto at = svg.find("points=\"");
+  ASSERT_NE(at, std::string::npos);
+  const std::string pts = svg.substr(at + 8, svg.find('"', at + 8) - at - 8);
+  EXPECT_EQ(std::count(pts.begin(), pts.end(), ','), 1) << pts;
 }
 
 }  // namespace

@@ -1,0 +1,1 @@
+mvio_add_module(experiments SOURCES bias_correction.cc DEPS mvio::sim mvio::imu)
