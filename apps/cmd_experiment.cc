@@ -3,12 +3,16 @@
 // the NEES of the residual against the preintegrated covariance as a consistency check.
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <iostream>
+
+#include <unistd.h>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include <mvio/experiments/bias_correction.h>
+#include <mvio/experiments/monte_carlo.h>
 #include <mvio/imu/preintegration.h>
 #include <mvio/io/output.h>
 #include <mvio/sim/imu_simulator.h>
@@ -172,6 +176,110 @@ int runBiasCorrection(const BiasCorrectionOptions& o) {
   return 0;
 }
 
+struct MonteCarloOptions {
+  std::string out;
+  int runs = 50;
+  double duration_s = 80.0;
+  int threads = 2;
+  std::uint64_t seed = 1;
+};
+
+double rmsOf(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x * x;
+  return v.empty() ? 0.0 : std::sqrt(s / static_cast<double>(v.size()));
+}
+
+int runMonteCarloExperiment(const MonteCarloOptions& o) {
+  MonteCarloParams p;
+  p.runs = o.runs;
+  p.threads = o.threads;
+  p.scenario.duration_s = o.duration_s;
+  p.scenario.seed = o.seed;
+  fmt::print("mvio experiment montecarlo: {} runs of {:.0f} s on {} threads\n", o.runs,
+             o.duration_s, o.threads);
+  // Progress on the terminal only (a log file gets just the result).
+  const bool tty = isatty(fileno(stderr)) != 0;
+  const MonteCarloResult r = runMonteCarlo(p, [tty](int done, int total) {
+    if (!tty) return;
+    std::cerr << fmt::format("\r  run {}/{}", done, total) << (done == total ? "\n" : "")
+              << std::flush;
+  });
+  std::string csv =
+      "t_s,nees_mean,position_rmse_m,rotation_rmse_deg,roll_pitch_rmse_deg,yaw_rmse_deg\n";
+  for (std::size_t k = 0; k < r.t_s.size(); ++k) {
+    csv += fmt::format("{:.3f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f}\n", r.t_s[k], r.nees_mean[k],
+                       r.position_rmse_m[k], r.rotation_rmse_deg[k], r.roll_pitch_rmse_deg[k],
+                       r.yaw_rmse_deg[k]);
+  }
+  PlotOptions nees_plot;
+  nees_plot.title =
+      fmt::format("Average pose NEES over {} runs, acceptance region [{:.2f}, {:.2f}]", o.runs,
+                  r.nees_low, r.nees_high);
+  nees_plot.x_label = "time [s]";
+  nees_plot.y_label = "average NEES (6-D pose)";
+  const std::vector<double> lo(r.t_s.size(), r.nees_low), hi(r.t_s.size(), r.nees_high);
+  const std::string nees_svg = svgLinePlot({{"average NEES", r.t_s, r.nees_mean, false, 0},
+                                            {"lower bound", r.t_s, lo, true, 1},
+                                            {"upper bound", r.t_s, hi, true, 1}},
+                                           nees_plot);
+  PlotOptions err_plot;
+  err_plot.title = fmt::format("Errors over {} runs (RMSE over runs, online estimates)", o.runs);
+  err_plot.x_label = "time [s]";
+  err_plot.y_label = "RMSE (m, deg)";
+  const std::string err_svg =
+      svgLinePlot({{"position [m]", r.t_s, r.position_rmse_m, false, 0},
+                   {"yaw [deg]", r.t_s, r.yaw_rmse_deg, false, 1},
+                   {"roll and pitch [deg]", r.t_s, r.roll_pitch_rmse_deg, false, 2}},
+                  err_plot);
+  double pos_all = 0, rot_all = 0;
+  for (std::size_t k = 0; k < r.t_s.size(); ++k) {
+    pos_all += r.position_rmse_m[k] * r.position_rmse_m[k];
+    rot_all += r.rotation_rmse_deg[k] * r.rotation_rmse_deg[k];
+  }
+  nlohmann::ordered_json j;
+  j["experiment"] = "montecarlo";
+  j["runs"] = o.runs;
+  j["duration_s"] = o.duration_s;
+  j["alpha_each_tail"] = p.alpha;
+  j["nees_bounds"] = {r.nees_low, r.nees_high};
+  j["fraction_of_keyframes_inside"] = r.fraction_inside;
+  j["t_s"] = r.t_s;
+  j["nees_mean"] = r.nees_mean;
+  j["position_rmse_m"] = std::sqrt(pos_all / static_cast<double>(r.t_s.size()));
+  j["rotation_rmse_deg"] = std::sqrt(rot_all / static_cast<double>(r.t_s.size()));
+  j["position_rmse_m_per_keyframe"] = r.position_rmse_m;
+  j["yaw_rmse_deg_per_keyframe"] = r.yaw_rmse_deg;
+  j["roll_pitch_rmse_deg_per_keyframe"] = r.roll_pitch_rmse_deg;
+  j["run_online_position_rmse_m"] = r.run_online_position_rmse_m;
+  j["run_smoothed_position_rmse_m"] = r.run_smoothed_position_rmse_m;
+  j["run_online_rotation_rmse_deg"] = r.run_online_rotation_rmse_deg;
+  j["run_smoothed_rotation_rmse_deg"] = r.run_smoothed_rotation_rmse_deg;
+  j["run_backend_ms_median"] = r.backend_ms_median_per_run;
+  j["wall_s"] = r.wall_s;
+  writeFileAtomically(o.out + "/montecarlo.csv", csv);
+  writeFileAtomically(o.out + "/nees.svg", nees_svg);
+  writeFileAtomically(o.out + "/errors.svg", err_svg);
+  writeFileAtomically(o.out + "/summary.json", j.dump(2) + "\n");
+  double nees_avg = 0;
+  for (std::size_t k = 1; k < r.nees_mean.size(); ++k) nees_avg += r.nees_mean[k];
+  nees_avg /= std::max<std::size_t>(1, r.nees_mean.size() - 1);
+  fmt::print(
+      "average NEES over time {:.2f}; acceptance region [{:.2f}, {:.2f}]; {:.0f}% of "
+      "keyframes inside\n",
+      nees_avg, r.nees_low, r.nees_high, 100.0 * r.fraction_inside);
+  fmt::print(
+      "per run: online position RMSE {:.3f} m (RMS over runs), smoothed {:.3f} m; "
+      "rotation {:.3f} / {:.3f} deg\n",
+      rmsOf(r.run_online_position_rmse_m), rmsOf(r.run_smoothed_position_rmse_m),
+      rmsOf(r.run_online_rotation_rmse_deg), rmsOf(r.run_smoothed_rotation_rmse_deg));
+  fmt::print("final keyframe: position RMSE {:.3f} m, yaw {:.3f} deg, roll/pitch {:.3f} deg\n",
+             r.position_rmse_m.back(), r.yaw_rmse_deg.back(), r.roll_pitch_rmse_deg.back());
+  fmt::print("{:.1f} s for {} runs; wrote {}/montecarlo.csv, nees.svg, errors.svg, summary.json\n",
+             r.wall_s, o.runs, o.out);
+  return 0;
+}
+
 }  // namespace
 
 void addExperimentCommand(CLI::App& app, int* exit_code) {
@@ -209,6 +317,25 @@ void addExperimentCommand(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   bc->add_option("--seed", b->params.seed, "random seed")->capture_default_str();
   bc->callback([b, exit_code] { *exit_code = runBiasCorrection(*b); });
+
+  auto m = std::make_shared<MonteCarloOptions>();
+  CLI::App* mc = cmd->add_subcommand(
+      "montecarlo",
+      "Monte Carlo consistency (paper Section VIII-A2): N runs of the estimator with "
+      "independent noise; average pose NEES per keyframe against the chi-square region.");
+  mc->add_option("--out", m->out, "output folder")->required();
+  mc->add_option("--runs", m->runs, "number of runs")
+      ->check(CLI::Range(2, 10000))
+      ->capture_default_str();
+  mc->add_option("--duration", m->duration_s, "simulated duration [s]")
+      ->check(CLI::Range(2.0, 3600.0))
+      ->capture_default_str();
+  mc->add_option("--threads", m->threads, "worker threads")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  mc->add_option("--seed", m->seed, "seed of the first run (run r uses seed + r)")
+      ->capture_default_str();
+  mc->callback([m, exit_code] { *exit_code = runMonteCarloExperiment(*m); });
 }
 
 }  // namespace mvio::app

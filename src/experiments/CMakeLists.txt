@@ -1,1 +1,3 @@
-mvio_add_module(experiments SOURCES bias_correction.cc DEPS mvio::sim mvio::imu)
+find_package(Threads REQUIRED)
+mvio_add_module(experiments SOURCES bias_correction.cc monte_carlo.cc
+                DEPS mvio::pipeline mvio::sim mvio::imu Threads::Threads)

@@ -41,19 +41,20 @@ VioScenario makeVioScenario(const VioScenarioParams& p) {
   R_b_c << 0, 0, 1, -1, 0, 0, 0, -1, 0;
   s.T_b_c = Pose3(SO3::fromMatrix(R_b_c), Vec3(0.05, 0.0, 0.02));
 
-  std::mt19937_64 rng(p.seed * 7919 + 13);
+  std::mt19937_64 scene_rng(p.landmark_seed * 7919 + 13);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   std::normal_distribution<double> n01(0.0, 1.0);
   for (int i = 0; i < p.num_landmarks; ++i) {
-    const double a = 2.0 * M_PI * u01(rng);
+    const double a = 2.0 * M_PI * u01(scene_rng);
     if (i % 5 == 4) {  // the floor, inside the room
-      const double r = p.room_radius * std::sqrt(u01(rng));
+      const double r = p.room_radius * std::sqrt(u01(scene_rng));
       s.landmarks.emplace_back(r * std::cos(a), r * std::sin(a), 0.0);
     } else {  // the wall
-      const double r = p.room_radius + 0.3 * n01(rng);
-      s.landmarks.emplace_back(r * std::cos(a), r * std::sin(a), 4.0 * u01(rng));
+      const double r = p.room_radius + 0.3 * n01(scene_rng);
+      s.landmarks.emplace_back(r * std::cos(a), r * std::sin(a), 4.0 * u01(scene_rng));
     }
   }
+  std::mt19937_64 rng(p.seed * 104729 + 7);  // pixel noise
 
   const auto period = static_cast<Timestamp>(std::llround(1e9 / p.camera_rate_hz));
   std::vector<std::int64_t> last_frame(s.landmarks.size(), -2);

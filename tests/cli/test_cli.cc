@@ -190,5 +190,27 @@ TEST(CliExperiment, BiasCorrectionWritesItsResults) {
   }
 }
 
+TEST(CliExperiment, MonteCarloWritesItsSummary) {
+  testing::TempDir dir;
+  const std::string out = (dir.path() / "mc").string();
+  const Result r =
+      runCli(fmt::format("experiment montecarlo --out '{}' --runs 2 --duration 4", out));
+  ASSERT_EQ(r.status, 0) << r.out;
+  std::ifstream in(out + "/summary.json");
+  ASSERT_TRUE(in.good()) << r.out;
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_EQ(j.at("runs").get<int>(), 2);
+  ASSERT_EQ(j.at("nees_bounds").size(), 2u);
+  EXPECT_LT(j.at("nees_bounds").at(0).get<double>(), j.at("nees_bounds").at(1).get<double>());
+  EXPECT_EQ(j.at("nees_mean").size(), 9u);  // keyframes at 0, 0.5, ..., 4 s
+  EXPECT_GT(j.at("position_rmse_m").get<double>(), 0.0);
+  EXPECT_LT(j.at("position_rmse_m").get<double>(), 0.5);
+  EXPECT_TRUE(j.contains("rotation_rmse_deg"));
+  for (const char* f : {"/montecarlo.csv", "/nees.svg", "/errors.svg"}) {
+    EXPECT_TRUE(std::filesystem::exists(out + f)) << f;
+  }
+  EXPECT_EQ(r.out.find("run 1/2"), std::string::npos);  // no progress line without a terminal
+}
+
 }  // namespace
 }  // namespace mvio

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <mvio/core/error.h>
+#include <mvio/experiments/monte_carlo.h>
 #include <mvio/pipeline/sim_runner.h>
 
 namespace mvio {
@@ -74,6 +75,16 @@ TEST(Estimator, RefusesOutOfOrderInput) {
   for (std::size_t k = 2; k <= 100; ++k) est.addImu(sc.imu.samples[k]);
   EXPECT_NO_THROW(est.addKeyframe(sc.imu.samples[100].t_ns, {}));
   EXPECT_THROW(est.addKeyframe(sc.imu.samples[50].t_ns, {}), InputError);  // backwards
+}
+
+TEST(MonteCarlo, ChiSquareQuantilesMatchTables) {
+  // Tables: chi2_0.025(300) = 253.91, chi2_0.975(300) = 349.87; chi2_0.5(6) = 5.348.
+  EXPECT_NEAR(chiSquareQuantile(0.025, 300), 253.91, 0.1);
+  EXPECT_NEAR(chiSquareQuantile(0.975, 300), 349.87, 0.1);
+  EXPECT_NEAR(chiSquareQuantile(0.5, 6), 5.348, 0.01);
+  // The paper's acceptance region for 50 runs of a 6-D error: [5.0, 7.0].
+  EXPECT_NEAR(chiSquareQuantile(0.025, 300) / 50, 5.08, 0.01);
+  EXPECT_NEAR(chiSquareQuantile(0.975, 300) / 50, 7.00, 0.01);
 }
 
 }  // namespace

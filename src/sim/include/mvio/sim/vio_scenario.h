@@ -38,7 +38,8 @@ struct VioScenarioParams {
   double pixel_sigma = 1.0;   ///< [px]
   int width = 752, height = 480;
   double focal = 450.0, cx = 376.0, cy = 240.0;
-  std::uint64_t seed = 1;
+  std::uint64_t seed = 1;           ///< sensor noise (IMU and pixels)
+  std::uint64_t landmark_seed = 1;  ///< the scene (Monte Carlo runs share it)
 };
 
 struct VioScenario {
