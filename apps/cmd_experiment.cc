@@ -15,7 +15,9 @@
 #include <mvio/experiments/monte_carlo.h>
 #include <mvio/imu/preintegration.h>
 #include <mvio/io/output.h>
+#include <mvio/pipeline/estimator.h>
 #include <mvio/sim/imu_simulator.h>
+#include <mvio/sim/vio_scenario.h>
 
 #include "commands.h"
 
@@ -280,6 +282,101 @@ int runMonteCarloExperiment(const MonteCarloOptions& o) {
   return 0;
 }
 
+struct BiasExperimentOptions {
+  std::string out;
+  double duration_s = 80.0;
+  std::uint64_t seed = 1;
+};
+
+int runBiasExperiment(const BiasExperimentOptions& o) {
+  sim::VioScenarioParams sp;
+  sp.duration_s = o.duration_s;
+  sp.seed = o.seed;
+  const sim::VioScenario sc = sim::makeVioScenario(sp);
+  EstimatorParams ep;
+  ep.imu = sp.imu;
+  ep.T_b_c = sc.T_b_c;
+  ep.pixel_sigma = sp.pixel_sigma;
+  ep.focal_length = sp.focal;
+  ep.triangulation.max_reprojection_error = 5.0 * sp.pixel_sigma / sp.focal;
+  // The estimator starts from a zero bias (the truth is not known to it), with the prior
+  // standard deviations of EstimatorParams.
+  const sim::VioScenario& scenario = sc;
+  Estimator est(ep, scenario.frames.front().t_ns, scenario.truth(0), ImuBias());
+  std::size_t k = 0;
+  std::vector<double> t;
+  std::vector<std::vector<double>> est_g(3), true_g(3), est_a(3), true_a(3);
+  std::string csv =
+      "t_s,bg_x,bg_y,bg_z,true_bg_x,true_bg_y,true_bg_z,ba_x,ba_y,ba_z,true_ba_x,true_ba_y,true_ba_"
+      "z\n";
+  double eg2 = 0, ea2 = 0;
+  int n = 0;
+  for (std::size_t f = 10; f < sc.frames.size(); f += 10) {
+    const sim::CameraFrame& fr = sc.frames[f];
+    while (k < sc.imu.samples.size() && sc.imu.samples[k].t_ns <= fr.t_ns)
+      est.addImu(sc.imu.samples[k++]);
+    std::vector<VisualObservation> obs;
+    for (const auto& ob : fr.observations) obs.push_back({ob.track, ob.xy});
+    const KeyframeEstimate e = est.addKeyframe(fr.t_ns, obs);
+    const ImuBias tb = sc.trueBias(fr.t_ns);
+    t.push_back(nsToSeconds(fr.t_ns));
+    csv += fmt::format("{:.3f}", t.back());
+    for (const Vec3* v : {&e.bias.gyro(), &tb.gyro(), &e.bias.acc(), &tb.acc()}) {
+      csv += fmt::format(",{:.6e},{:.6e},{:.6e}", v->x(), v->y(), v->z());
+    }
+    csv += "\n";
+    for (int a = 0; a < 3; ++a) {
+      est_g[a].push_back(e.bias.gyro()[a]);
+      true_g[a].push_back(tb.gyro()[a]);
+      est_a[a].push_back(e.bias.acc()[a]);
+      true_a[a].push_back(tb.acc()[a]);
+    }
+    eg2 += (e.bias.gyro() - tb.gyro()).squaredNorm();
+    ea2 += (e.bias.acc() - tb.acc()).squaredNorm();
+    ++n;
+  }
+  const auto plot = [&](const char* what, const char* unit,
+                        const std::vector<std::vector<double>>& e,
+                        const std::vector<std::vector<double>>& tr) {
+    PlotOptions po;
+    po.title = fmt::format("{} bias: estimated (online, solid) and true (dashed)", what);
+    po.x_label = "time [s]";
+    po.y_label = unit;
+    std::vector<PlotSeries> s;
+    const char* axis[] = {"x", "y", "z"};
+    for (int a = 0; a < 3; ++a)
+      s.push_back({fmt::format("{} estimated", axis[a]), t, e[a], false, a});
+    for (int a = 0; a < 3; ++a) s.push_back({fmt::format("{} true", axis[a]), t, tr[a], true, a});
+    return svgLinePlot(s, po);
+  };
+  nlohmann::ordered_json j;
+  j["experiment"] = "bias";
+  j["duration_s"] = o.duration_s;
+  j["seed"] = o.seed;
+  j["gyro_bias_rmse_rad_s"] = std::sqrt(eg2 / n);
+  j["accel_bias_rmse_m_s2"] = std::sqrt(ea2 / n);
+  const ImuBias tb_end = sc.trueBias(sc.frames.back().t_ns);
+  const KeyframeEstimate last = est.estimate(est.numKeyframes() - 1);
+  j["final_gyro_bias_error_rad_s"] = (last.bias.gyro() - tb_end.gyro()).norm();
+  j["final_accel_bias_error_m_s2"] = (last.bias.acc() - tb_end.acc()).norm();
+  j["initial_gyro_bias_error_rad_s"] = sc.trueBias(0).gyro().norm();
+  j["initial_accel_bias_error_m_s2"] = sc.trueBias(0).acc().norm();
+  writeFileAtomically(o.out + "/bias.csv", csv);
+  writeFileAtomically(o.out + "/bias_gyro.svg", plot("Gyroscope", "bias [rad/s]", est_g, true_g));
+  writeFileAtomically(o.out + "/bias_accel.svg",
+                      plot("Accelerometer", "bias [m/s^2]", est_a, true_a));
+  writeFileAtomically(o.out + "/summary.json", j.dump(2) + "\n");
+  fmt::print(
+      "bias estimation from a zero initial guess ({:.0f} s): gyro error {:.2e} -> {:.2e} "
+      "rad/s (RMSE {:.2e}), accelerometer {:.3f} -> {:.3f} m/s^2 (RMSE {:.3f})\n",
+      o.duration_s, j["initial_gyro_bias_error_rad_s"].get<double>(),
+      j["final_gyro_bias_error_rad_s"].get<double>(), j["gyro_bias_rmse_rad_s"].get<double>(),
+      j["initial_accel_bias_error_m_s2"].get<double>(),
+      j["final_accel_bias_error_m_s2"].get<double>(), j["accel_bias_rmse_m_s2"].get<double>());
+  fmt::print("wrote {0}/bias.csv, bias_gyro.svg, bias_accel.svg, summary.json\n", o.out);
+  return 0;
+}
+
 }  // namespace
 
 void addExperimentCommand(CLI::App& app, int* exit_code) {
@@ -336,6 +433,18 @@ void addExperimentCommand(CLI::App& app, int* exit_code) {
   mc->add_option("--seed", m->seed, "seed of the first run (run r uses seed + r)")
       ->capture_default_str();
   mc->callback([m, exit_code] { *exit_code = runMonteCarloExperiment(*m); });
+
+  auto bo = std::make_shared<BiasExperimentOptions>();
+  CLI::App* bi = cmd->add_subcommand(
+      "bias",
+      "Bias estimation (paper Section VIII-A3): estimated against true gyro and "
+      "accelerometer biases over time, from a zero initial guess.");
+  bi->add_option("--out", bo->out, "output folder")->required();
+  bi->add_option("--duration", bo->duration_s, "simulated duration [s]")
+      ->check(CLI::Range(2.0, 3600.0))
+      ->capture_default_str();
+  bi->add_option("--seed", bo->seed, "random seed")->capture_default_str();
+  bi->callback([bo, exit_code] { *exit_code = runBiasExperiment(*bo); });
 }
 
 }  // namespace mvio::app

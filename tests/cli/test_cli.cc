@@ -212,5 +212,22 @@ TEST(CliExperiment, MonteCarloWritesItsSummary) {
   EXPECT_EQ(r.out.find("run 1/2"), std::string::npos);  // no progress line without a terminal
 }
 
+TEST(CliExperiment, BiasEstimationConvergesFromZero) {
+  testing::TempDir dir;
+  const std::string out = (dir.path() / "bias").string();
+  const Result r = runCli(fmt::format("experiment bias --out '{}' --duration 20", out));
+  ASSERT_EQ(r.status, 0) << r.out;
+  std::ifstream in(out + "/summary.json");
+  const auto j = nlohmann::json::parse(in);
+  // From a zero guess the accelerometer bias error (0.071 m/s^2 at the start) shrinks.
+  EXPECT_LT(j.at("final_accel_bias_error_m_s2").get<double>(),
+            0.5 * j.at("initial_accel_bias_error_m_s2").get<double>());
+  EXPECT_LT(j.at("final_gyro_bias_error_rad_s").get<double>(),
+            j.at("initial_gyro_bias_error_rad_s").get<double>());
+  for (const char* f : {"/bias.csv", "/bias_gyro.svg", "/bias_accel.svg"}) {
+    EXPECT_TRUE(std::filesystem::exists(out + f)) << f;
+  }
+}
+
 }  // namespace
 }  // namespace mvio
