@@ -309,7 +309,7 @@ int runBiasExperiment(const BiasExperimentOptions& o) {
   std::string csv =
       "t_s,bg_x,bg_y,bg_z,true_bg_x,true_bg_y,true_bg_z,ba_x,ba_y,ba_z,true_ba_x,true_ba_y,true_ba_"
       "z\n";
-  double eg2 = 0, ea2 = 0;
+  double eg2 = 0, ea2 = 0, zg2 = 0, za2 = 0;  // estimate errors, and the zero guess's
   int n = 0;
   for (std::size_t f = 10; f < sc.frames.size(); f += 10) {
     const sim::CameraFrame& fr = sc.frames[f];
@@ -333,6 +333,8 @@ int runBiasExperiment(const BiasExperimentOptions& o) {
     }
     eg2 += (e.bias.gyro() - tb.gyro()).squaredNorm();
     ea2 += (e.bias.acc() - tb.acc()).squaredNorm();
+    zg2 += tb.gyro().squaredNorm();
+    za2 += tb.acc().squaredNorm();
     ++n;
   }
   const auto plot = [&](const char* what, const char* unit,
@@ -355,6 +357,9 @@ int runBiasExperiment(const BiasExperimentOptions& o) {
   j["seed"] = o.seed;
   j["gyro_bias_rmse_rad_s"] = std::sqrt(eg2 / n);
   j["accel_bias_rmse_m_s2"] = std::sqrt(ea2 / n);
+  // For scale: the same RMSE for an estimator that kept the zero initial guess.
+  j["zero_guess_gyro_bias_rmse_rad_s"] = std::sqrt(zg2 / n);
+  j["zero_guess_accel_bias_rmse_m_s2"] = std::sqrt(za2 / n);
   const ImuBias tb_end = sc.trueBias(sc.frames.back().t_ns);
   const KeyframeEstimate last = est.estimate(est.numKeyframes() - 1);
   j["final_gyro_bias_error_rad_s"] = (last.bias.gyro() - tb_end.gyro()).norm();

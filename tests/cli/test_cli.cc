@@ -219,9 +219,10 @@ TEST(CliExperiment, BiasEstimationConvergesFromZero) {
   ASSERT_EQ(r.status, 0) << r.out;
   std::ifstream in(out + "/summary.json");
   const auto j = nlohmann::json::parse(in);
-  // From a zero guess the accelerometer bias error (0.071 m/s^2 at the start) shrinks.
-  EXPECT_LT(j.at("final_accel_bias_error_m_s2").get<double>(),
-            0.5 * j.at("initial_accel_bias_error_m_s2").get<double>());
+  // The biases are estimated (and follow their random walk): over the run the error is well
+  // below that of keeping the zero initial guess (measured: a third for the accelerometer).
+  EXPECT_LT(j.at("accel_bias_rmse_m_s2").get<double>(),
+            0.6 * j.at("zero_guess_accel_bias_rmse_m_s2").get<double>());
   EXPECT_LT(j.at("final_gyro_bias_error_rad_s").get<double>(),
             j.at("initial_gyro_bias_error_rad_s").get<double>());
   for (const char* f : {"/bias.csv", "/bias_gyro.svg", "/bias_accel.svg"}) {
