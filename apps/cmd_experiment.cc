@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include <mvio/experiments/bias_correction.h>
+#include <mvio/experiments/euler_comparison.h>
 #include <mvio/experiments/monte_carlo.h>
 #include <mvio/imu/preintegration.h>
 #include <mvio/io/output.h>
@@ -382,6 +383,71 @@ int runBiasExperiment(const BiasExperimentOptions& o) {
   return 0;
 }
 
+struct EulerOptions {
+  std::string out;
+  EulerComparisonParams params;
+};
+
+int runEulerExperiment(const EulerOptions& o) {
+  const EulerComparisonResult r = runEulerComparison(o.params);
+  std::string csv = "pitch_deg,kl_so3,kl_euler\n";
+  fmt::print("{:>10} {:>12} {:>12}   KL divergence of the propagated covariance vs Monte Carlo\n",
+             "pitch", "SO(3)", "Euler");
+  for (std::size_t i = 0; i < r.pitch_deg.size(); ++i) {
+    csv += fmt::format("{},{:.6e},{:.6e}\n", r.pitch_deg[i], r.kl_so3[i], r.kl_euler[i]);
+    fmt::print("{:10.2f} {:12.4f} {:12.4g}\n", r.pitch_deg[i], r.kl_so3[i], r.kl_euler[i]);
+  }
+  std::string csv2 = "period_s,rotation_error_so3_deg,rotation_error_euler_deg\n";
+  fmt::print("{:>10} {:>14} {:>14}   rotation error after 1 s at constant rate\n", "period",
+             "SO(3) [deg]", "Euler [deg]");
+  for (std::size_t i = 0; i < r.period_s.size(); ++i) {
+    csv2 +=
+        fmt::format("{},{:.6e},{:.6e}\n", r.period_s[i], r.error_so3_deg[i], r.error_euler_deg[i]);
+    fmt::print("{:10.3f} {:14.3e} {:14.3e}\n", r.period_s[i], r.error_so3_deg[i],
+               r.error_euler_deg[i]);
+  }
+  PlotOptions kl;
+  kl.title = "KL divergence of the propagated covariance against Monte Carlo";
+  kl.x_label = "relative pitch reached in the 1 s interval [deg]";
+  kl.y_label = "KL divergence";
+  kl.log_y = true;
+  PlotOptions ie;
+  ie.title = "Rotation integration error after 1 s at constant angular velocity";
+  ie.x_label = "sampling period [s]";
+  ie.y_label = "error [deg]";
+  ie.log_x = ie.log_y = true;
+  std::vector<double> so3_floor;  // SO(3) is exact: show rounding level on the log axis
+  for (double e : r.error_so3_deg) so3_floor.push_back(std::max(e, 1e-14));
+  nlohmann::ordered_json j;
+  j["experiment"] = "euler";
+  j["runs_per_pitch"] = o.params.runs;
+  j["pitch_deg"] = r.pitch_deg;
+  j["kl_so3"] = r.kl_so3;
+  std::vector<double> kl_e;
+  for (double v : r.kl_euler) kl_e.push_back(std::isfinite(v) ? v : -1.0);
+  j["kl_euler"] = kl_e;
+  j["kl_euler_note"] = "-1 marks a covariance that is not finite or not positive definite";
+  j["period_s"] = r.period_s;
+  j["rotation_error_so3_deg"] = r.error_so3_deg;
+  j["rotation_error_euler_deg"] = r.error_euler_deg;
+  writeFileAtomically(o.out + "/euler_kl.csv", csv);
+  writeFileAtomically(o.out + "/euler_integration.csv", csv2);
+  writeFileAtomically(o.out + "/euler_kl.svg",
+                      svgLinePlot({{"SO(3)", r.pitch_deg, r.kl_so3, false, 0},
+                                   {"Euler angles", r.pitch_deg, r.kl_euler, false, 1}},
+                                  kl));
+  writeFileAtomically(o.out + "/euler_integration.svg",
+                      svgLinePlot({{"SO(3)", r.period_s, so3_floor, false, 0},
+                                   {"Euler angles", r.period_s, r.error_euler_deg, false, 1}},
+                                  ie));
+  writeFileAtomically(o.out + "/summary.json", j.dump(2) + "\n");
+  fmt::print(
+      "wrote {0}/euler_kl.csv, euler_kl.svg, euler_integration.csv, euler_integration.svg, "
+      "summary.json\n",
+      o.out);
+  return 0;
+}
+
 }  // namespace
 
 void addExperimentCommand(CLI::App& app, int* exit_code) {
@@ -450,6 +516,19 @@ void addExperimentCommand(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   bi->add_option("--seed", bo->seed, "random seed")->capture_default_str();
   bi->callback([bo, exit_code] { *exit_code = runBiasExperiment(*bo); });
+
+  auto eo = std::make_shared<EulerOptions>();
+  CLI::App* eu = cmd->add_subcommand(
+      "euler",
+      "SO(3) against Euler-angle preintegration (Knowl 8): covariance consistency "
+      "(KL divergence vs Monte Carlo) near gimbal lock, and integration error against "
+      "the sampling period.");
+  eu->add_option("--out", eo->out, "output folder")->required();
+  eu->add_option("--runs", eo->params.runs, "Monte Carlo runs per pitch")
+      ->check(CLI::Range(50, 1000000))
+      ->capture_default_str();
+  eu->add_option("--seed", eo->params.seed, "random seed")->capture_default_str();
+  eu->callback([eo, exit_code] { *exit_code = runEulerExperiment(*eo); });
 }
 
 }  // namespace mvio::app

@@ -230,5 +230,27 @@ TEST(CliExperiment, BiasEstimationConvergesFromZero) {
   }
 }
 
+TEST(CliExperiment, EulerShowsFirstOrderIntegrationAndTheBreakdownThroughGimbalLock) {
+  testing::TempDir dir;
+  const std::string out = (dir.path() / "eu").string();
+  const Result r = runCli(fmt::format("experiment euler --out '{}' --runs 300", out));
+  ASSERT_EQ(r.status, 0) << r.out;
+  std::ifstream in(out + "/summary.json");
+  const auto j = nlohmann::json::parse(in);
+  const auto& eu = j.at("rotation_error_euler_deg");
+  const auto& so3 = j.at("rotation_error_so3_deg");
+  for (std::size_t i = 0; i < so3.size(); ++i) EXPECT_LT(so3.at(i).get<double>(), 1e-10);
+  // 0.01 s -> 0.02 s: Euler's error doubles (first order).
+  EXPECT_NEAR(eu.at(4).get<double>() / eu.at(3).get<double>(), 2.0, 0.1);
+  // Through 90 degrees (index 9: 90.5) the Euler covariance fails, SO(3) does not.
+  const double kl_so3 = j.at("kl_so3").at(9).get<double>();
+  const double kl_euler = j.at("kl_euler").at(9).get<double>();
+  EXPECT_LT(kl_so3, 0.2);
+  EXPECT_TRUE(kl_euler < 0 || kl_euler > 10.0) << kl_euler;
+  for (const char* f : {"/euler_kl.svg", "/euler_integration.svg", "/euler_kl.csv"}) {
+    EXPECT_TRUE(std::filesystem::exists(out + f)) << f;
+  }
+}
+
 }  // namespace
 }  // namespace mvio

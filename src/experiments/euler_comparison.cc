@@ -1,0 +1,74 @@
+#include <cmath>
+#include <random>
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+
+#include <mvio/experiments/euler_comparison.h>
+#include <mvio/imu/euler_preintegration.h>
+#include <mvio/imu/preintegration.h>
+
+namespace mvio {
+
+double klDivergence(const MatX& S0, const MatX& S1) {
+  const Eigen::LDLT<MatX> l1(S1);
+  const double k = static_cast<double>(S0.rows());
+  return 0.5 * (l1.solve(S0).trace() - k + std::log(S1.determinant() / S0.determinant()));
+}
+
+EulerComparisonResult runEulerComparison(const EulerComparisonParams& p) {
+  EulerComparisonResult res;
+  const double dt = 0.005;
+  const int steps = 200;  // 1 s
+  const Vec3 a(0.0, 0.0, 9.81);
+  std::mt19937_64 rng(p.seed);
+  std::normal_distribution<double> n01;
+  const double sg = std::sqrt(p.imu.gyroDiscreteVariance(dt));
+  const double sa = std::sqrt(p.imu.accelDiscreteVariance(dt));
+  for (double pitch : p.pitch_deg) {
+    const Vec3 w(0.0, pitch * M_PI / 180.0, 0.0);  // reaches `pitch` after 1 s
+    EulerPreintegratedImu e0(p.imu);
+    PreintegratedImu m0(p.imu);
+    for (int k = 0; k < steps; ++k) {
+      e0.integrate(w, a, dt);
+      m0.integrate(w, a, dt);
+    }
+    Mat9 se = Mat9::Zero(), sm = Mat9::Zero();
+    for (int r = 0; r < p.runs; ++r) {
+      EulerPreintegratedImu e(p.imu);
+      PreintegratedImu m(p.imu);
+      for (int k = 0; k < steps; ++k) {
+        const Vec3 nw = sg * Vec3(n01(rng), n01(rng), n01(rng));
+        const Vec3 na = sa * Vec3(n01(rng), n01(rng), n01(rng));
+        e.integrate(w + nw, a + na, dt);
+        m.integrate(w + nw, a + na, dt);
+      }
+      Vec9 ee, em;
+      ee << e.deltaTheta() - e0.deltaTheta(), e.deltaV() - e0.deltaV(), e.deltaP() - e0.deltaP();
+      em << logMap(m0.deltaR().transpose() * m.deltaR()), m.deltaV() - m0.deltaV(),
+          m.deltaP() - m0.deltaP();
+      se += ee * ee.transpose() / p.runs;
+      sm += em * em.transpose() / p.runs;
+    }
+    res.pitch_deg.push_back(pitch);
+    res.kl_so3.push_back(klDivergence(sm, m0.covariance()));
+    const double kl_e = klDivergence(se, e0.covariance());
+    res.kl_euler.push_back(std::isfinite(kl_e) ? kl_e : INFINITY);
+  }
+  for (double T : p.periods_s) {
+    const int n = static_cast<int>(std::lround(1.0 / T));
+    EulerPreintegratedImu e(p.imu);
+    PreintegratedImu m(p.imu);
+    for (int k = 0; k < n; ++k) {
+      e.integrate(p.omega, a, T);
+      m.integrate(p.omega, a, T);
+    }
+    const Mat3 exact = expMap(p.omega * (n * T));
+    res.period_s.push_back(T);
+    res.error_so3_deg.push_back(logMap(exact.transpose() * m.deltaR()).norm() * 180.0 / M_PI);
+    res.error_euler_deg.push_back(logMap(exact.transpose() * e.deltaR()).norm() * 180.0 / M_PI);
+  }
+  return res;
+}
+
+}  // namespace mvio
