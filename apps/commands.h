@@ -8,5 +8,6 @@ namespace mvio::app {
 void addPreintegrateCommand(CLI::App& app, int* exit_code);
 void addRunCommand(CLI::App& app, int* exit_code);
 void addExperimentCommand(CLI::App& app, int* exit_code);
+void addSimulateCommand(CLI::App& app, int* exit_code);
 
 }  // namespace mvio::app

@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   mvio::app::addRunCommand(app, &exit_code);
   mvio::app::addPreintegrateCommand(app, &exit_code);
   mvio::app::addExperimentCommand(app, &exit_code);
+  mvio::app::addSimulateCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,1 +1,2 @@
-mvio_add_module(io SOURCES csv.cc euroc.cc output.cc DEPS mvio::imu PRIVATE_DEPS yaml-cpp)
+mvio_add_module(io SOURCES csv.cc euroc.cc euroc_writer.cc output.cc DEPS mvio::imu
+                PRIVATE_DEPS yaml-cpp)

@@ -252,5 +252,29 @@ TEST(CliExperiment, EulerShowsFirstOrderIntegrationAndTheBreakdownThroughGimbalL
   }
 }
 
+TEST(CliSimulate, WritesAnEurocFolderTheReadersRoundTrip) {
+  testing::TempDir dir;
+  const std::string out = (dir.path() / "seq").string();
+  const Result r = runCli(fmt::format("simulate --out '{}' --duration 3", out));
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto imu = readEurocImu(out + "/mav0/imu0/data.csv");
+  EXPECT_EQ(imu.size(), 601u);  // 3 s at 200 Hz, both ends
+  const ImuParams p = readImuSensorYaml(out + "/mav0/imu0/sensor.yaml");
+  EXPECT_DOUBLE_EQ(p.gyro_noise_density, ImuParams::paperSimulation().gyro_noise_density);
+  const auto gt = readEurocGroundTruth(out + "/mav0/state_groundtruth_estimate0/data.csv");
+  ASSERT_EQ(gt.size(), imu.size());
+  // The written truth is consistent with the written IMU: a 0.5 s preintegration from the
+  // truth with the true bias lands on the truth (to the discretisation and noise).
+  PreintegratedImu pim(p, gt[0].bias);
+  for (int k = 0; k < 100; ++k) {
+    pim.integrate(imu[k].omega_b, imu[k].acc_b, nsToSeconds(imu[k + 1].t_ns - imu[k].t_ns));
+  }
+  const NavState pred = pim.predict(NavState(gt[0].T_w_b, gt[0].v_w), gt[0].bias);
+  EXPECT_LT((pred.position() - gt[100].T_w_b.translation()).norm(), 0.01);
+  EXPECT_TRUE(std::filesystem::exists(out + "/mav0/cam0/observations.csv"));
+  EXPECT_TRUE(std::filesystem::exists(out + "/mav0/cam0/sensor.yaml"));
+  EXPECT_TRUE(std::filesystem::exists(out + "/landmarks.csv"));
+}
+
 }  // namespace
 }  // namespace mvio

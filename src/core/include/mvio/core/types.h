@@ -10,6 +10,7 @@ using Vec6 = Eigen::Matrix<double, 6, 1>;
 using Vec9 = Eigen::Matrix<double, 9, 1>;
 using Vec15 = Eigen::Matrix<double, 15, 1>;
 using Mat3 = Eigen::Matrix3d;
+using Mat4 = Eigen::Matrix4d;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 using Mat9 = Eigen::Matrix<double, 9, 9>;
 using Mat15 = Eigen::Matrix<double, 15, 15>;

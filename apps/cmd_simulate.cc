@@ -1,0 +1,90 @@
+// mvio simulate: write the built-in simulated sequence (the paper's scenario) in the EuRoC
+// layout, with the camera observations and the landmarks.
+#include <fmt/format.h>
+
+#include <mvio/io/euroc_writer.h>
+#include <mvio/io/output.h>
+#include <mvio/sim/vio_scenario.h>
+
+#include "commands.h"
+
+namespace mvio::app {
+namespace {
+
+struct SimulateOptions {
+  std::string out;
+  double duration_s = 80.0;
+  std::uint64_t seed = 1;
+};
+
+int runSimulate(const SimulateOptions& o) {
+  sim::VioScenarioParams sp;
+  sp.duration_s = o.duration_s;
+  sp.seed = o.seed;
+  const sim::VioScenario sc = sim::makeVioScenario(sp);
+  const std::string mav = o.out + "/mav0";
+  writeEurocImu(mav + "/imu0/data.csv", sc.imu.samples);
+  writeImuSensorYaml(mav + "/imu0/sensor.yaml", sp.imu, sp.imu_rate_hz);
+  std::vector<GroundTruthState> gt;
+  for (std::size_t k = 0; k < sc.imu.samples.size(); ++k) {
+    const Timestamp t = sc.imu.samples[k].t_ns;
+    const NavState x = sc.truth(t);
+    gt.push_back({t, x.pose(), x.velocity(), sc.imu.true_bias[k]});
+  }
+  writeEurocGroundTruth(mav + "/state_groundtruth_estimate0/data.csv", gt);
+  const Mat4 T = [&] {
+    Mat4 m = Mat4::Identity();
+    m.topLeftCorner<3, 3>() = sc.T_b_c.rotation().matrix();
+    m.topRightCorner<3, 1>() = sc.T_b_c.translation();
+    return m;
+  }();
+  std::string cam = fmt::format(
+      "%YAML:1.0\nsensor_type: camera\ncomment: mvio simulated pinhole camera\nT_BS:\n  cols: 4\n"
+      "  rows: 4\n  data: [");
+  for (int i = 0; i < 16; ++i) cam += fmt::format("{}{:.17g}", i ? ", " : "", T(i / 4, i % 4));
+  cam += fmt::format(
+      "]\nrate_hz: {}\nresolution: [{}, {}]\ncamera_model: pinhole\nintrinsics: [{}, {}, {}, {}]\n"
+      "distortion_model: radial-tangential\ndistortion_coefficients: [0.0, 0.0, 0.0, 0.0]\n"
+      "pixel_noise_sigma: {}\n",
+      sp.camera_rate_hz, sp.width, sp.height, sp.focal, sp.focal, sp.cx, sp.cy, sp.pixel_sigma);
+  writeFileAtomically(mav + "/cam0/sensor.yaml", cam);
+  std::string obs = "#timestamp [ns],track,landmark,u [px],v [px]\n";
+  std::size_t n = 0;
+  for (const auto& f : sc.frames) {
+    for (const auto& ob : f.observations) {
+      obs += fmt::format("{},{},{},{:.17g},{:.17g}\n", f.t_ns, ob.track, ob.landmark, ob.uv.x(),
+                         ob.uv.y());
+      ++n;
+    }
+  }
+  writeFileAtomically(mav + "/cam0/observations.csv", obs);
+  std::string lm = "#landmark,x [m],y [m],z [m]\n";
+  for (std::size_t l = 0; l < sc.landmarks.size(); ++l) {
+    lm += fmt::format("{},{:.17g},{:.17g},{:.17g}\n", l, sc.landmarks[l].x(), sc.landmarks[l].y(),
+                      sc.landmarks[l].z());
+  }
+  writeFileAtomically(o.out + "/landmarks.csv", lm);
+  fmt::print("wrote {}: {} IMU samples, {} frames, {} observations, {} landmarks ({:.1f} m)\n",
+             o.out, sc.imu.samples.size(), sc.frames.size(), n, sc.landmarks.size(),
+             sc.distanceTravelled());
+  return 0;
+}
+
+}  // namespace
+
+void addSimulateCommand(CLI::App& app, int* exit_code) {
+  auto o = std::make_shared<SimulateOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "simulate",
+      "Write the built-in simulated sequence in the EuRoC layout: mav0/imu0 (data.csv, "
+      "sensor.yaml), mav0/state_groundtruth_estimate0/data.csv, mav0/cam0/sensor.yaml and "
+      "observations.csv (timestamp, track, landmark, u, v), and landmarks.csv.");
+  cmd->add_option("--out", o->out, "output folder")->required();
+  cmd->add_option("--duration", o->duration_s, "simulated duration [s]")
+      ->check(CLI::Range(1.0, 3600.0))
+      ->capture_default_str();
+  cmd->add_option("--seed", o->seed, "random seed")->capture_default_str();
+  cmd->callback([o, exit_code] { *exit_code = runSimulate(*o); });
+}
+
+}  // namespace mvio::app
