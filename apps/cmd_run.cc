@@ -58,10 +58,11 @@ int runSimulatedVio(const RunOptions& o) {
              r.smoothed_position_rmse_m, r.smoothed_rotation_rmse_deg);
   fmt::print("mean pose NEES {:.2f} (6 for a consistent estimator)\n", r.mean_nees);
   fmt::print(
-      "back-end per keyframe: median {:.2f} ms, 99th percentile {:.2f} ms; whole run "
-      "{:.2f} s for {:.0f} s of data ({:.0f}x real time)\n",
-      r.backend_ms_median, r.backend_ms_p99, r.wall_s, sp.duration_s,
-      sp.duration_s / std::max(r.wall_s, 1e-9));
+      "back-end per keyframe: median {:.2f} ms, 99th percentile {:.2f} ms; median over the "
+      "first / last quarter {:.2f} / {:.2f} ms\n",
+      r.backend_ms_median, r.backend_ms_p99, r.backend_ms_first_quarter, r.backend_ms_last_quarter);
+  fmt::print("whole run {:.2f} s for {:.0f} s of data ({:.0f}x real time)\n", r.wall_s,
+             sp.duration_s, sp.duration_s / std::max(r.wall_s, 1e-9));
   return 0;
 }
 

@@ -78,6 +78,11 @@ SimRunResult runSimulatedSequence(const sim::VioScenario& sc, const EstimatorPar
   res.distance_m = sc.distanceTravelled();
   res.backend_ms_median = percentile(ms, 0.5);
   res.backend_ms_p99 = percentile(ms, 0.99);
+  const std::size_t q = ms.size() / 4;
+  if (q > 0) {
+    res.backend_ms_first_quarter = percentile(std::vector<double>(ms.begin(), ms.begin() + q), 0.5);
+    res.backend_ms_last_quarter = percentile(std::vector<double>(ms.end() - q, ms.end()), 0.5);
+  }
   return res;
 }
 

@@ -26,6 +26,8 @@ struct SimRunResult {
   double mean_nees = 0.0;  ///< online pose NEES averaged over the keyframes
   double distance_m = 0.0;
   double backend_ms_median = 0.0, backend_ms_p99 = 0.0;
+  /// Median back-end time over the first and the last quarter of the keyframes.
+  double backend_ms_first_quarter = 0.0, backend_ms_last_quarter = 0.0;
   double wall_s = 0.0;  ///< estimator time for the whole sequence
 };
 
