@@ -17,6 +17,7 @@
 #include <mvio/imu/preintegration.h>
 #include <mvio/io/output.h>
 #include <mvio/pipeline/estimator.h>
+#include <mvio/pipeline/sim_runner.h>
 #include <mvio/sim/imu_simulator.h>
 #include <mvio/sim/vio_scenario.h>
 
@@ -294,16 +295,10 @@ int runBiasExperiment(const BiasExperimentOptions& o) {
   sp.duration_s = o.duration_s;
   sp.seed = o.seed;
   const sim::VioScenario sc = sim::makeVioScenario(sp);
-  EstimatorParams ep;
-  ep.imu = sp.imu;
-  ep.T_b_c = sc.T_b_c;
-  ep.pixel_sigma = sp.pixel_sigma;
-  ep.focal_length = sp.focal;
-  ep.triangulation.max_reprojection_error = 5.0 * sp.pixel_sigma / sp.focal;
+  const EstimatorParams ep = estimatorParamsFor(sc);
   // The estimator starts from a zero bias (the truth is not known to it), with the prior
   // standard deviations of EstimatorParams.
-  const sim::VioScenario& scenario = sc;
-  Estimator est(ep, scenario.frames.front().t_ns, scenario.truth(0), ImuBias());
+  Estimator est(ep, sc.frames.front().t_ns, sc.truth(0), ImuBias());
   std::size_t k = 0;
   std::vector<double> t;
   std::vector<std::vector<double>> est_g(3), true_g(3), est_a(3), true_a(3);

@@ -27,11 +27,7 @@ int runSimulatedVio(const RunOptions& o) {
   sp.seed = o.seed;
   sp.num_landmarks = o.landmarks;
   const sim::VioScenario sc = sim::makeVioScenario(sp);
-  EstimatorParams ep;
-  ep.imu = sp.imu;
-  ep.T_b_c = sc.T_b_c;
-  ep.pixel_sigma = sp.pixel_sigma;
-  ep.focal_length = sp.focal;
+  const EstimatorParams ep = estimatorParamsFor(sc);
   fmt::print(
       "mvio run: built-in simulated sequence ({:.0f} s, {:.1f} m, {} landmarks, IMU {:.0f} Hz, "
       "camera {:.0f} Hz, keyframes every 0.5 s, seed {})\n",

@@ -33,13 +33,7 @@ MonteCarloResult runMonteCarlo(const MonteCarloParams& p,
       sim::VioScenarioParams sp = p.scenario;
       sp.seed = p.scenario.seed + static_cast<std::uint64_t>(r);
       const sim::VioScenario sc = sim::makeVioScenario(sp);
-      EstimatorParams ep = p.estimator;
-      ep.imu = sp.imu;
-      ep.T_b_c = sc.T_b_c;
-      ep.pixel_sigma = sp.pixel_sigma;
-      ep.focal_length = sp.focal;
-      ep.triangulation.max_reprojection_error = 5.0 * sp.pixel_sigma / sp.focal;
-      runs[r] = runSimulatedSequence(sc, ep);
+      runs[r] = runSimulatedSequence(sc, estimatorParamsFor(sc, p.estimator));
       for (const auto& e : runs[r].online) {
         const NavState t = sc.truth(e.t_ns);
         // World-frame rotation error: Log(R_true R_est^T).

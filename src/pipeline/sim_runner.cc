@@ -32,6 +32,15 @@ double percentile(std::vector<double> v, double q) {
 
 }  // namespace
 
+EstimatorParams estimatorParamsFor(const sim::VioScenario& sc, EstimatorParams base) {
+  base.imu = sc.params.imu;
+  base.T_b_c = sc.T_b_c;
+  base.pixel_sigma = sc.params.pixel_sigma;
+  base.focal_length = sc.params.focal;
+  base.triangulation.max_reprojection_error = 5.0 * sc.params.pixel_sigma / sc.params.focal;
+  return base;
+}
+
 Vec6 poseError(const Pose3& estimate, const Pose3& truth) {
   Vec6 e;
   e << estimate.rotation().local(truth.rotation()),

@@ -9,14 +9,7 @@
 namespace mvio {
 namespace {
 
-EstimatorParams paramsFor(const sim::VioScenario& sc) {
-  EstimatorParams ep;
-  ep.imu = sc.params.imu;
-  ep.T_b_c = sc.T_b_c;
-  ep.pixel_sigma = sc.params.pixel_sigma;
-  ep.focal_length = sc.params.focal;
-  return ep;
-}
+EstimatorParams paramsFor(const sim::VioScenario& sc) { return estimatorParamsFor(sc); }
 
 sim::VioScenario shortScenario(std::uint64_t seed = 1) {
   sim::VioScenarioParams sp;

@@ -31,6 +31,10 @@ struct SimRunResult {
   double wall_s = 0.0;  ///< estimator time for the whole sequence
 };
 
+/// `base` with the sensor set-up of the scenario: IMU noise, T_b_c, pixel noise, focal
+/// length and the outlier gate (5 pixel sigmas).
+EstimatorParams estimatorParamsFor(const sim::VioScenario& scenario, EstimatorParams base = {});
+
 /// The 6-D pose error of Knowl 10: [Log(R_est^T R_true), R_est^T (p_est - p_true)].
 Vec6 poseError(const Pose3& estimate, const Pose3& truth);
 
