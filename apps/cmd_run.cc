@@ -40,12 +40,9 @@ int runSimulatedVio(const RunOptions& o) {
   int shown = 0;
   const SimRunResult r = runSimulatedSequence(sc, ep, 10, [&](const KeyframeEstimate& e) {
     if (o.quiet || ++shown % 10 != 0) return;
-    const NavState t = sc.truth(e.t_ns);
-    const Vec6 err = poseError(e.T_w_b, t.pose());
+    const KeyframeError err = scoreKeyframe(e, sc);
     fmt::print("{:8.1f} {:12.3f} {:13.3f} {:9.2f} {:12.2f} {:9d}\n", nsToSeconds(e.t_ns),
-               (e.T_w_b.translation() - t.position()).norm(),
-               e.T_w_b.rotation().local(t.rotation()).norm() * 180.0 / M_PI,
-               err.dot(e.pose_covariance.ldlt().solve(err)), e.update_ms, e.vision_factors);
+               err.position_m, err.rotation_deg, err.nees, e.update_ms, e.vision_factors);
   });
   fmt::print("\n{} keyframes over {:.1f} m\n", r.online.size(), r.distance_m);
   fmt::print("online position RMSE   {:.3f} m, rotation RMSE {:.3f} deg\n",

@@ -20,7 +20,8 @@ endfunction()
 mvio_add_test(test_geometry SOURCES geometry/test_so3.cc geometry/test_manifold_laws.cc
               DEPS mvio::imu)
 mvio_add_test(test_imu SOURCES imu/test_preintegration.cc imu/test_covariance.cc
-              imu/test_euler.cc imu/test_real_imu.cc DEPS mvio::imu mvio::sim mvio::io)
+              imu/test_euler.cc imu/test_real_imu.cc DEPS mvio::imu mvio::sim mvio::io
+              mvio::experiments)
 mvio_add_test(test_factors SOURCES factors/test_factors.cc graph/test_graph_basics.cc
               graph/test_batch_solver.cc graph/test_isam2.cc graph/test_pose_graph.cc
               factors/test_structureless.cc

@@ -16,52 +16,62 @@ double klDivergence(const MatX& S0, const MatX& S1) {
   return 0.5 * (l1.solve(S0).trace() - k + std::log(S1.determinant() / S0.determinant()));
 }
 
+PreintegrationMonteCarlo preintegrationMonteCarlo(const ImuParams& imu, const Vec3& w,
+                                                  const Vec3& a, double duration_s, double dt,
+                                                  int runs, std::mt19937_64& rng) {
+  const int steps = static_cast<int>(std::lround(duration_s / dt));
+  EulerPreintegratedImu e0(imu);
+  PreintegratedImu m0(imu);
+  for (int k = 0; k < steps; ++k) {
+    e0.integrate(w, a, dt);
+    m0.integrate(w, a, dt);
+  }
+  PreintegrationMonteCarlo mc;
+  mc.euler_predicted = e0.covariance();
+  mc.so3_predicted = m0.covariance();
+  std::normal_distribution<double> n01;
+  const double sg = std::sqrt(imu.gyroDiscreteVariance(dt));
+  const double sa = std::sqrt(imu.accelDiscreteVariance(dt));
+  for (int r = 0; r < runs; ++r) {
+    EulerPreintegratedImu e(imu);
+    PreintegratedImu m(imu);
+    for (int k = 0; k < steps; ++k) {
+      const Vec3 nw = sg * Vec3(n01(rng), n01(rng), n01(rng));
+      const Vec3 na = sa * Vec3(n01(rng), n01(rng), n01(rng));
+      e.integrate(w + nw, a + na, dt);
+      m.integrate(w + nw, a + na, dt);
+    }
+    Vec9 ee, em;
+    ee << e.deltaTheta() - e0.deltaTheta(), e.deltaV() - e0.deltaV(), e.deltaP() - e0.deltaP();
+    em << logMap(m0.deltaR().transpose() * m.deltaR()), m.deltaV() - m0.deltaV(),
+        m.deltaP() - m0.deltaP();
+    mc.euler_sample += ee * ee.transpose() / runs;
+    mc.so3_sample += em * em.transpose() / runs;
+  }
+  return mc;
+}
+
 EulerComparisonResult runEulerComparison(const EulerComparisonParams& p) {
   EulerComparisonResult res;
-  const double dt = 0.005;
-  const int steps = 200;  // 1 s
   const Vec3 a(0.0, 0.0, 9.81);
   std::mt19937_64 rng(p.seed);
-  std::normal_distribution<double> n01;
-  const double sg = std::sqrt(p.imu.gyroDiscreteVariance(dt));
-  const double sa = std::sqrt(p.imu.accelDiscreteVariance(dt));
   for (double pitch : p.pitch_deg) {
     const Vec3 w(0.0, pitch * M_PI / 180.0, 0.0);  // reaches `pitch` after 1 s
-    EulerPreintegratedImu e0(p.imu);
-    PreintegratedImu m0(p.imu);
-    for (int k = 0; k < steps; ++k) {
-      e0.integrate(w, a, dt);
-      m0.integrate(w, a, dt);
-    }
-    Mat9 se = Mat9::Zero(), sm = Mat9::Zero();
-    for (int r = 0; r < p.runs; ++r) {
-      EulerPreintegratedImu e(p.imu);
-      PreintegratedImu m(p.imu);
-      for (int k = 0; k < steps; ++k) {
-        const Vec3 nw = sg * Vec3(n01(rng), n01(rng), n01(rng));
-        const Vec3 na = sa * Vec3(n01(rng), n01(rng), n01(rng));
-        e.integrate(w + nw, a + na, dt);
-        m.integrate(w + nw, a + na, dt);
-      }
-      Vec9 ee, em;
-      ee << e.deltaTheta() - e0.deltaTheta(), e.deltaV() - e0.deltaV(), e.deltaP() - e0.deltaP();
-      em << logMap(m0.deltaR().transpose() * m.deltaR()), m.deltaV() - m0.deltaV(),
-          m.deltaP() - m0.deltaP();
-      se += ee * ee.transpose() / p.runs;
-      sm += em * em.transpose() / p.runs;
-    }
+    const PreintegrationMonteCarlo mc =
+        preintegrationMonteCarlo(p.imu, w, a, 1.0, 0.005, p.runs, rng);
     res.pitch_deg.push_back(pitch);
-    res.kl_so3.push_back(klDivergence(sm, m0.covariance()));
-    const double kl_e = klDivergence(se, e0.covariance());
+    res.kl_so3.push_back(klDivergence(mc.so3_sample, mc.so3_predicted));
+    const double kl_e = klDivergence(mc.euler_sample, mc.euler_predicted);
     res.kl_euler.push_back(std::isfinite(kl_e) ? kl_e : INFINITY);
   }
+  const Vec3 a_const = a;
   for (double T : p.periods_s) {
     const int n = static_cast<int>(std::lround(1.0 / T));
     EulerPreintegratedImu e(p.imu);
     PreintegratedImu m(p.imu);
     for (int k = 0; k < n; ++k) {
-      e.integrate(p.omega, a, T);
-      m.integrate(p.omega, a, T);
+      e.integrate(p.omega, a_const, T);
+      m.integrate(p.omega, a_const, T);
     }
     const Mat3 exact = expMap(p.omega * (n * T));
     res.period_s.push_back(T);

@@ -7,17 +7,6 @@
 namespace mvio {
 namespace {
 
-KeyframeError score(const KeyframeEstimate& e, const sim::VioScenario& sc) {
-  const NavState t = sc.truth(e.t_ns);
-  KeyframeError k;
-  k.t_ns = e.t_ns;
-  k.position_m = (e.T_w_b.translation() - t.position()).norm();
-  k.rotation_deg = e.T_w_b.rotation().local(t.rotation()).norm() * 180.0 / M_PI;
-  const Vec6 err = poseError(e.T_w_b, t.pose());
-  k.nees = err.dot(e.pose_covariance.ldlt().solve(err));
-  return k;
-}
-
 double rms(const std::vector<KeyframeError>& v, double KeyframeError::*field) {
   double s = 0.0;
   for (const auto& e : v) s += e.*field * e.*field;
@@ -31,6 +20,17 @@ double percentile(std::vector<double> v, double q) {
 }
 
 }  // namespace
+
+KeyframeError scoreKeyframe(const KeyframeEstimate& e, const sim::VioScenario& sc) {
+  const NavState t = sc.truth(e.t_ns);
+  KeyframeError k;
+  k.t_ns = e.t_ns;
+  k.position_m = (e.T_w_b.translation() - t.position()).norm();
+  k.rotation_deg = e.T_w_b.rotation().local(t.rotation()).norm() * 180.0 / M_PI;
+  const Vec6 err = poseError(e.T_w_b, t.pose());
+  k.nees = err.dot(e.pose_covariance.ldlt().solve(err));
+  return k;
+}
 
 EstimatorParams estimatorParamsFor(const sim::VioScenario& sc, EstimatorParams base) {
   base.imu = sc.params.imu;
@@ -75,10 +75,10 @@ SimRunResult runSimulatedSequence(const sim::VioScenario& sc, const EstimatorPar
   for (std::size_t i = 0; i < est.numKeyframes(); ++i) res.smoothed.push_back(est.estimate(i));
   double nees = 0.0;
   for (const auto& e : res.online) {
-    res.online_error.push_back(score(e, sc));
+    res.online_error.push_back(scoreKeyframe(e, sc));
     nees += res.online_error.back().nees;
   }
-  for (const auto& e : res.smoothed) res.smoothed_error.push_back(score(e, sc));
+  for (const auto& e : res.smoothed) res.smoothed_error.push_back(scoreKeyframe(e, sc));
   res.mean_nees = nees / static_cast<double>(res.online.size());
   res.online_position_rmse_m = rms(res.online_error, &KeyframeError::position_m);
   res.smoothed_position_rmse_m = rms(res.smoothed_error, &KeyframeError::position_m);

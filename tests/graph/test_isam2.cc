@@ -21,10 +21,7 @@ using testing::X;
 // The batch optimum of the factors given so far, from the same initial values.
 Values batchOptimum(const FactorGraph& g, const Values& initial) {
   Values x = initial;
-  BatchParams p;
-  p.relative_tolerance = 1e-14;
-  p.step_tolerance = 1e-13;
-  const BatchSummary s = optimize(g, x, p);
+  const BatchSummary s = optimize(g, x, testing::tightBatchParams());
   EXPECT_EQ(s.termination, SolverTermination::kConverged) << s.report();
   return x;
 }
@@ -46,10 +43,7 @@ TEST(Isam2, EqualsTheBatchOptimumAfterEveryUpdateWithFullRelinearization) {
   o.keyframes = 12;
   o.links_back = 8;  // loops in the graph, so cliques have real separators
   const testing::ImuChain chain = testing::makeImuChain(o);
-  Isam2Params p;
-  p.relinearize_threshold = 0.0;
-  p.relinearize_skip = 1;
-  p.wildfire_threshold = 0.0;
+  const Isam2Params p = testing::exactIsam2Params();
   Isam2 isam(p);
   FactorGraph so_far;
   Values initial_so_far;
@@ -156,10 +150,7 @@ TEST(Isam2, MarginalCovarianceEqualsTheInverseBatchInformation) {
   o.keyframes = 6;
   o.links_back = 5;
   const testing::ImuChain chain = testing::makeImuChain(o);
-  Isam2Params p;
-  p.relinearize_threshold = 0.0;
-  p.relinearize_skip = 1;
-  p.wildfire_threshold = 0.0;
+  const Isam2Params p = testing::exactIsam2Params();
   Isam2 isam(p);
   for (int i = 0; i < o.keyframes; ++i)
     ASSERT_TRUE(isam.update(chain.factors[i], chain.initial[i]).ok());
@@ -239,10 +230,7 @@ TEST(Isam2, RemovingAFactorAndAddingItsReplacementEqualsBuildingWithoutIt) {
   o.keyframes = 10;
   o.links_back = 8;
   const testing::ImuChain chain = testing::makeImuChain(o);
-  Isam2Params p;
-  p.relinearize_threshold = 0.0;
-  p.relinearize_skip = 1;
-  p.wildfire_threshold = 0.0;
+  const Isam2Params p = testing::exactIsam2Params();
   Isam2 isam(p);
   std::vector<std::size_t> prior_index(o.keyframes);
   for (int i = 0; i < o.keyframes; ++i) {

@@ -66,10 +66,7 @@ PoseGraph randomPoseGraph(int n, std::uint64_t seed) {
 TEST(PoseGraph, BatchReachesTheDenseReferenceOptimum) {
   const PoseGraph g = randomPoseGraph(200, 3);
   Values x = g.all_initial;
-  BatchParams p;
-  p.relative_tolerance = 1e-14;
-  p.step_tolerance = 1e-12;
-  const BatchSummary s = optimize(g.all, x, p);
+  const BatchSummary s = optimize(g.all, x, testing::tightBatchParams());
   std::cout << s.report();
   ASSERT_EQ(s.termination, SolverTermination::kConverged) << s.report();
   // The drifted start was far off; at the optimum the cost is about half the number of
@@ -84,10 +81,8 @@ TEST(PoseGraph, BatchReachesTheDenseReferenceOptimum) {
 TEST(PoseGraph, Isam2FedPoseByPoseReachesTheBatchOptimum) {
   const PoseGraph g = randomPoseGraph(250, 5);
   Values batch = g.all_initial;
-  BatchParams bp;
-  bp.relative_tolerance = 1e-14;
-  bp.step_tolerance = 1e-12;
-  ASSERT_EQ(optimize(g.all, batch, bp).termination, SolverTermination::kConverged);
+  ASSERT_EQ(optimize(g.all, batch, testing::tightBatchParams()).termination,
+            SolverTermination::kConverged);
 
   Isam2Params p;
   p.relinearize_threshold = 0.01;
@@ -105,9 +100,7 @@ TEST(PoseGraph, Isam2FedPoseByPoseReachesTheBatchOptimum) {
   std::cout << "max |iSAM2 - batch| on the pose graph, threshold 0.01: " << diff << '\n';
   EXPECT_LT(diff, 2e-3);
   // Relinearising everything that moved converges to the batch optimum.
-  p.relinearize_threshold = 0.0;
-  p.wildfire_threshold = 0.0;
-  isam.setParams(p);
+  isam.setParams(testing::exactIsam2Params());
   for (int k = 0; k < 10; ++k) ASSERT_TRUE(isam.update().ok());
   EXPECT_LT(testing::maxDifference(isam.calculateEstimate(), batch), 1e-6);
 }

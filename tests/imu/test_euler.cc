@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <mvio/experiments/euler_comparison.h>
 #include <mvio/imu/euler_preintegration.h>
 #include <mvio/imu/preintegration.h>
 
@@ -16,13 +17,6 @@ namespace mvio {
 namespace {
 
 ImuParams paperNoise() { return ImuParams::paperSimulation(); }
-
-// KL divergence KL(N(0, S0) || N(0, S1)).
-double klDivergence(const MatX& S0, const MatX& S1) {
-  const Eigen::LDLT<MatX> l1(S1);
-  const double k = static_cast<double>(S0.rows());
-  return 0.5 * ((l1.solve(S0)).trace() - k + std::log(S1.determinant() / S0.determinant()));
-}
 
 TEST(EulerAngles, RoundTripAndRateMatrix) {
   testing::Random rng(1);
@@ -61,53 +55,18 @@ TEST(EulerPreintegration, AgreesWithOnManifoldAtFirstOrderInDt) {
 }
 
 // Monte Carlo in each method's own coordinates, with constant true readings.
-struct MonteCarlo {
-  Mat9 euler_sample = Mat9::Zero(), so3_sample = Mat9::Zero();
-  Mat9 euler_pred, so3_pred;
-};
-
-MonteCarlo monteCarlo(const Vec3& w, const Vec3& a, double duration, int runs) {
-  const ImuParams p = paperNoise();
-  const double dt = 0.005;
-  const int n = static_cast<int>(std::lround(duration / dt));
-  EulerPreintegratedImu e0(p);
-  PreintegratedImu m0(p);
-  for (int k = 0; k < n; ++k) {
-    e0.integrate(w, a, dt);
-    m0.integrate(w, a, dt);
-  }
-  MonteCarlo mc;
-  mc.euler_pred = e0.covariance();
-  mc.so3_pred = m0.covariance();
+PreintegrationMonteCarlo monteCarlo(const Vec3& w, const Vec3& a, double duration, int runs) {
   std::mt19937_64 rng(9);
-  std::normal_distribution<double> n01;
-  const double sg = p.gyro_noise_density / std::sqrt(dt),
-               sa = p.accel_noise_density / std::sqrt(dt);
-  for (int r = 0; r < runs; ++r) {
-    EulerPreintegratedImu e(p);
-    PreintegratedImu m(p);
-    for (int k = 0; k < n; ++k) {
-      const Vec3 nw = sg * Vec3(n01(rng), n01(rng), n01(rng));
-      const Vec3 na = sa * Vec3(n01(rng), n01(rng), n01(rng));
-      e.integrate(w + nw, a + na, dt);
-      m.integrate(w + nw, a + na, dt);
-    }
-    Vec9 ee, em;
-    ee << e.deltaTheta() - e0.deltaTheta(), e.deltaV() - e0.deltaV(), e.deltaP() - e0.deltaP();
-    em << logMap(m0.deltaR().transpose() * m.deltaR()), m.deltaV() - m0.deltaV(),
-        m.deltaP() - m0.deltaP();
-    mc.euler_sample += ee * ee.transpose() / runs;
-    mc.so3_sample += em * em.transpose() / runs;
-  }
-  return mc;
+  return preintegrationMonteCarlo(paperNoise(), w, a, duration, 0.005, runs, rng);
 }
 
 TEST(EulerPreintegration, CovarianceMatchesMonteCarloAwayFromGimbalLock) {
-  const MonteCarlo mc = monteCarlo(Vec3(0.3, 0.2, -0.4), Vec3(0.3, -0.2, 9.81), 1.0, 4000);
-  const Mat3 Pr = mc.euler_pred.topLeftCorner<3, 3>(), Sr = mc.euler_sample.topLeftCorner<3, 3>();
+  const PreintegrationMonteCarlo mc = monteCarlo(Vec3(0.3, 0.2, -0.4), Vec3(0.3, -0.2, 9.81), 1.0, 4000);
+  const Mat3 Pr = mc.euler_predicted.topLeftCorner<3, 3>(),
+             Sr = mc.euler_sample.topLeftCorner<3, 3>();
   EXPECT_LT((Sr - Pr).norm() / Pr.norm(), 0.08);
-  EXPECT_LT((mc.euler_sample - mc.euler_pred).norm() / mc.euler_pred.norm(), 0.08);
-  EXPECT_LT(klDivergence(mc.euler_sample, mc.euler_pred), 0.05);
+  EXPECT_LT((mc.euler_sample - mc.euler_predicted).norm() / mc.euler_predicted.norm(), 0.08);
+  EXPECT_LT(klDivergence(mc.euler_sample, mc.euler_predicted), 0.05);
 }
 
 TEST(EulerPreintegration, CovarianceBreaksDownThroughGimbalLockWhereSo3DoesNot) {
@@ -117,12 +76,12 @@ TEST(EulerPreintegration, CovarianceBreaksDownThroughGimbalLockWhereSo3DoesNot) 
   // while the on-manifold covariance does not depend on the attitude at all.
   // (Measured: KL 0.016 for both at 89 deg; at 90.5 deg SO(3) 0.016, Euler about 130.)
   const Vec3 a(0.0, 0.0, 9.81);
-  const MonteCarlo fine = monteCarlo(Vec3(0.0, 89.0 * M_PI / 180.0, 0.0), a, 1.0, 2000);
-  EXPECT_LT(klDivergence(fine.euler_sample, fine.euler_pred), 0.05);
-  EXPECT_LT(klDivergence(fine.so3_sample, fine.so3_pred), 0.05);
-  const MonteCarlo through = monteCarlo(Vec3(0.0, 90.5 * M_PI / 180.0, 0.0), a, 1.0, 2000);
-  const double kl_so3 = klDivergence(through.so3_sample, through.so3_pred);
-  const double kl_euler = klDivergence(through.euler_sample, through.euler_pred);
+  const PreintegrationMonteCarlo fine = monteCarlo(Vec3(0.0, 89.0 * M_PI / 180.0, 0.0), a, 1.0, 2000);
+  EXPECT_LT(klDivergence(fine.euler_sample, fine.euler_predicted), 0.05);
+  EXPECT_LT(klDivergence(fine.so3_sample, fine.so3_predicted), 0.05);
+  const PreintegrationMonteCarlo through = monteCarlo(Vec3(0.0, 90.5 * M_PI / 180.0, 0.0), a, 1.0, 2000);
+  const double kl_so3 = klDivergence(through.so3_sample, through.so3_predicted);
+  const double kl_euler = klDivergence(through.euler_sample, through.euler_predicted);
   std::cout << "KL through gimbal lock: SO(3) " << kl_so3 << ", Euler " << kl_euler << '\n';
   EXPECT_LT(kl_so3, 0.05);
   EXPECT_TRUE(!std::isfinite(kl_euler) || kl_euler > 10.0) << kl_euler;

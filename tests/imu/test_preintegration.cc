@@ -123,7 +123,6 @@ TEST(Preintegration, PredictionErrorShrinksAtFirstOrderWithTheImuRate) {
   // Readings sampled from a smooth trajectory and held over each interval: the scheme is
   // first order, so doubling the rate halves the error after 1 s.
   const sim::CircleTrajectory traj;
-  const ImuParams params = testParams();
   std::vector<double> pos_err, rot_err;
   for (double rate : {100.0, 200.0, 400.0, 800.0}) {
     const auto s = circleReadings(rate, 1.0);
@@ -141,7 +140,6 @@ TEST(Preintegration, PredictionErrorShrinksAtFirstOrderWithTheImuRate) {
     EXPECT_NEAR(rot_err[i - 1] / rot_err[i], 2.0, 0.1) << "at step " << i;
   }
   EXPECT_LT(pos_err.back(), 5e-3);
-  (void)params;
 }
 
 // A noise-free discrete ground truth: the exact motion under held readings, with bias.

@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <map>
 
+#include <mvio/graph/batch_solver.h>
 #include <mvio/graph/factor_graph.h>
+#include <mvio/graph/isam2.h>
 
 namespace mvio::testing {
 
@@ -82,6 +84,24 @@ inline DenseSystem denseSystem(const FactorGraph& g, const Values& x) {
     }
   }
   return s;
+}
+
+/// Batch LM run to the limits of double precision, for "equals the batch optimum" checks.
+inline BatchParams tightBatchParams() {
+  BatchParams p;
+  p.relative_tolerance = 1e-14;
+  p.step_tolerance = 1e-13;
+  return p;
+}
+
+/// iSAM2 as an exact incremental solver: relinearise everything that moved, every update,
+/// and back-substitute fully.
+inline Isam2Params exactIsam2Params() {
+  Isam2Params p;
+  p.relinearize_threshold = 0.0;
+  p.relinearize_skip = 1;
+  p.wildfire_threshold = 0.0;
+  return p;
 }
 
 /// max over variables and components of |local(a_k, b_k)|.

@@ -6,6 +6,7 @@
 ///  - the rotation integration error for a constant angular velocity as a function of the
 ///    sampling period (exact for SO(3); first order for Euler angles).
 #include <cstdint>
+#include <random>
 #include <vector>
 
 #include <mvio/imu/imu_params.h>
@@ -25,6 +26,17 @@ struct EulerComparisonResult {
   std::vector<double> pitch_deg, kl_so3, kl_euler;  ///< KL(sample || propagated)
   std::vector<double> period_s, error_so3_deg, error_euler_deg;
 };
+
+/// Both preintegrations of constant true readings (omega, acc) over duration_s, re-run
+/// `runs` times with sampled white noise: each method's sample covariance (in its own
+/// coordinates: [dtheta | dphi, dv, dp]) and its propagated covariance.
+struct PreintegrationMonteCarlo {
+  Mat9 euler_sample = Mat9::Zero(), so3_sample = Mat9::Zero();
+  Mat9 euler_predicted, so3_predicted;
+};
+PreintegrationMonteCarlo preintegrationMonteCarlo(const ImuParams& imu, const Vec3& omega,
+                                                  const Vec3& acc, double duration_s, double dt,
+                                                  int runs, std::mt19937_64& rng);
 
 /// KL(N(0, S0) || N(0, S1)) for covariances of equal size.
 double klDivergence(const MatX& S0, const MatX& S1);

@@ -31,6 +31,9 @@ struct SimRunResult {
   double wall_s = 0.0;  ///< estimator time for the whole sequence
 };
 
+/// The errors of one keyframe estimate against the scenario's truth.
+KeyframeError scoreKeyframe(const KeyframeEstimate& estimate, const sim::VioScenario& scenario);
+
 /// `base` with the sensor set-up of the scenario: IMU noise, T_b_c, pixel noise, focal
 /// length and the outlier gate (5 pixel sigmas).
 EstimatorParams estimatorParamsFor(const sim::VioScenario& scenario, EstimatorParams base = {});
