@@ -612,7 +612,12 @@ static bool eliminate(const EliminationInput& in, Isam2::Elimination* out, std::
   }
   std::vector<Conditional> conds(n);
   std::vector<std::shared_ptr<const HessianFactor>> marg(n);
-  for (int i = 0; i < n; ++i) {
+  // Supernodal: a run of variables that are consecutive both in the elimination order and in
+  // the first variable's neighbourhood, and whose own factors bring no new neighbour, is
+  // eliminated in one block Cholesky. The conditionals are exactly those of one-at-a-time
+  // elimination (the rows of the same Cholesky factor), at one assembly instead of one per
+  // variable.
+  for (int i = 0; i < n;) {
     const Key v = order[i];
     if (buckets[i].empty()) {
       *why = fmt::format("variable {} is not constrained by any factor", keyToString(v));
@@ -628,56 +633,87 @@ static bool eliminate(const EliminationInput& in, Isam2::Elimination* out, std::
       offset[k] = total;
       total += in.dim->at(k);
     }
+    int m = 1;  // frontal variables in this block
+    while (i + m < n && m < static_cast<int>(keys.size()) && order[i + m] == keys[m]) {
+      bool inside = true;
+      for (const auto& f : buckets[i + m]) {
+        for (Key k : f->keys) inside = inside && offset.count(k) > 0;
+      }
+      if (!inside) break;
+      ++m;
+    }
     MatX H = MatX::Zero(total, total);
     VecX g = VecX::Zero(total);
-    for (const auto& f : buckets[i]) scatter(*f, offset, &H, &g);
-    buckets[i].clear();
-
-    const int dv = in.dim->at(v), rest = total - dv;
-    const MatX Hff = H.topLeftCorner(dv, dv);
-    Eigen::LLT<MatX> llt(Hff);
-    bool ok = llt.info() == Eigen::Success && Hff.allFinite();
-    if (ok) {
-      const MatX L = llt.matrixL();
-      for (int j = 0; j < dv && ok; ++j) {
-        ok = L(j, j) * L(j, j) > in.pivot_tolerance * std::max(Hff(j, j), 0.0) && Hff(j, j) > 0.0;
-        if (!ok) {
-          *why = fmt::format(
-              "variable {} (tangent component {}) is not constrained: zero pivot in elimination "
-              "(a missing prior or a degenerate factor)",
-              keyToString(v), j);
-        }
-      }
-    } else {
-      *why = fmt::format(
-          "variable {} is not constrained: its information is not positive definite "
-          "(a missing prior or a degenerate factor)",
-          keyToString(v));
+    for (int j = i; j < i + m; ++j) {
+      for (const auto& f : buckets[j]) scatter(*f, offset, &H, &g);
+      buckets[j].clear();
     }
-    if (!ok) return false;
-
-    Conditional& c = conds[i];
-    c.key = v;
-    c.R = llt.matrixU();
-    c.S = llt.matrixL().solve(H.topRightCorner(dv, rest));
-    c.d = llt.matrixL().solve(g.head(dv));
-    if (!c.S.allFinite() || !c.d.allFinite()) {
+    const int df = m < static_cast<int>(keys.size()) ? offset.at(keys[m]) : total;
+    const int rest = total - df;
+    Eigen::LLT<MatX> llt(H.topLeftCorner(df, df));
+    bool ok = llt.info() == Eigen::Success && H.topLeftCorner(df, df).allFinite();
+    const MatX U = ok ? MatX(llt.matrixU()) : MatX();
+    for (int j = 0; j < df && ok; ++j) {
+      ok = U(j, j) * U(j, j) > in.pivot_tolerance * std::max(H(j, j), 0.0) && H(j, j) > 0.0;
+    }
+    if (!ok) {
+      // Name the variable: the first frontal whose block fails on its own.
+      Key bad = v;
+      int comp = 0;
+      for (int a = 0; a < m; ++a) {
+        const int o = offset.at(keys[a]), d = in.dim->at(keys[a]);
+        bool found = false;
+        for (int j = o; j < o + d; ++j) {
+          if (U.size() == 0 || !(U(j, j) * U(j, j) > in.pivot_tolerance * std::max(H(j, j), 0.0)) ||
+              !(H(j, j) > 0.0)) {
+            bad = keys[a];
+            comp = j - o;
+            found = true;
+            break;
+          }
+        }
+        if (found) break;
+      }
+      *why = fmt::format(
+          "variable {} (tangent component {}) is not constrained: zero pivot in elimination "
+          "(a missing prior or a degenerate factor)",
+          keyToString(bad), comp);
+      return false;
+    }
+    // Rows of [U, U^-T H_fs] and U^-T g_f, split per frontal variable.
+    const MatX S_all = llt.matrixL().solve(H.topRightCorner(df, rest));
+    const VecX d_all = llt.matrixL().solve(g.head(df));
+    if (!S_all.allFinite() || !d_all.allFinite()) {
       *why = fmt::format("elimination of variable {} is not finite", keyToString(v));
       return false;
     }
-    for (std::size_t a = 1; a < keys.size(); ++a) {
-      c.parents.push_back(keys[a]);
-      c.parent_dims.push_back(in.dim->at(keys[a]));
+    for (int a = 0; a < m; ++a) {
+      Conditional& c = conds[i + a];
+      const int o = offset.at(keys[a]), d = in.dim->at(keys[a]);
+      c.key = keys[a];
+      c.R = U.block(o, o, d, d);
+      const int later = df - o - d;  // the block's later frontals
+      c.S.resize(d, later + rest);
+      c.S.leftCols(later) = U.block(o, o + d, d, later);
+      c.S.rightCols(rest) = S_all.middleRows(o, d);
+      c.d = d_all.segment(o, d);
+      for (std::size_t p = static_cast<std::size_t>(a) + 1; p < keys.size(); ++p) {
+        c.parents.push_back(keys[p]);
+        c.parent_dims.push_back(in.dim->at(keys[p]));
+      }
     }
     if (rest > 0) {
       auto f = std::make_shared<HessianFactor>();
-      f->keys = c.parents;
-      f->dims = c.parent_dims;
-      f->H = H.bottomRightCorner(rest, rest) - c.S.transpose() * c.S;
-      f->g = g.tail(rest) - c.S.transpose() * c.d;
-      marg[i] = f;
-      buckets[pos.at(keys[1])].push_back(f);
+      f->keys.assign(keys.begin() + m, keys.end());
+      for (Key k : f->keys) f->dims.push_back(in.dim->at(k));
+      f->H = H.bottomRightCorner(rest, rest);
+      f->H.noalias() -= S_all.transpose() * S_all;
+      f->g = g.tail(rest) - S_all.transpose() * d_all;
+      // Only the last frontal's conditional carries a marginal (the clique separator's).
+      marg[i + m - 1] = f;
+      buckets[pos.at(keys[m])].push_back(f);
     }
+    i += m;
   }
 
   // Assemble cliques from the root down (reverse elimination order).
