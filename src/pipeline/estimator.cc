@@ -58,7 +58,19 @@ void Estimator::addImu(const ImuSample& s) {
   last_imu_ = s;
 }
 
-KeyframeEstimate Estimator::addKeyframe(Timestamp t_ns, const std::vector<VisualObservation>& obs) {
+void Estimator::observeFirst(const std::vector<VisualObservation>& obs) {
+  MVIO_ASSERT(keyframe_times_.size() == 1, "observeFirst after the second keyframe");
+  for (const VisualObservation& o : obs) {
+    Landmark& l = landmarks_[o.landmark];
+    if (!l.poses.empty()) continue;  // one observation per keyframe
+    l.poses.push_back(X(0));
+    l.xy.push_back(o.xy);
+  }
+}
+
+KeyframeEstimate Estimator::addKeyframe(
+    Timestamp t_ns, const std::vector<VisualObservation>& obs,
+    const std::optional<std::pair<NavState, ImuBias>>& initial) {
   const auto start = std::chrono::steady_clock::now();
   if (t_ns <= keyframe_times_.back()) {
     throw InputError(
@@ -79,9 +91,9 @@ KeyframeEstimate Estimator::addKeyframe(Timestamp t_ns, const std::vector<Visual
   const ImuBias b_i = isam_.estimate<ImuBias>(B(i));
   const NavState pred = pim_.predict(NavState(T_i, v_i), b_i);
   Values values;
-  values.insert(X(j), pred.pose());
-  values.insert(V(j), pred.velocity());
-  values.insert(B(j), b_i);
+  values.insert(X(j), initial ? initial->first.pose() : pred.pose());
+  values.insert(V(j), initial ? initial->first.velocity() : pred.velocity());
+  values.insert(B(j), initial ? initial->second : b_i);
 
   FactorGraph g;
   g.emplace<ImuFactor>(X(i), V(i), X(j), V(j), B(i), pim_);
@@ -96,10 +108,18 @@ KeyframeEstimate Estimator::addKeyframe(Timestamp t_ns, const std::vector<Visual
     Landmark& l = landmarks_[o.landmark];
     l.poses.push_back(X(j));
     l.xy.push_back(o.xy);
-    if (l.poses.size() < 2) continue;
+    if (l.poses.size() < static_cast<std::size_t>(params_.min_observations)) continue;
     if (l.factor) remove.push_back(*l.factor);
-    g.emplace<StructurelessVisionFactor>(l.poses, l.xy, sigma, params_.T_b_c,
-                                         params_.triangulation);
+    if (params_.max_observations > 0 &&
+        l.poses.size() > static_cast<std::size_t>(params_.max_observations)) {
+      const auto first = static_cast<std::ptrdiff_t>(l.poses.size()) - params_.max_observations;
+      g.emplace<StructurelessVisionFactor>(std::vector<Key>(l.poses.begin() + first, l.poses.end()),
+                                           std::vector<Vec2>(l.xy.begin() + first, l.xy.end()),
+                                           sigma, params_.T_b_c, params_.triangulation);
+    } else {
+      g.emplace<StructurelessVisionFactor>(l.poses, l.xy, sigma, params_.T_b_c,
+                                           params_.triangulation);
+    }
     added_for.push_back(o.landmark);
   }
   const Isam2Result r = isam_.update(g, values, remove);
@@ -111,6 +131,13 @@ KeyframeEstimate Estimator::addKeyframe(Timestamp t_ns, const std::vector<Visual
     }
     throw InputError("Estimator::addKeyframe", 0, "",
                      fmt::format("back-end update failed at keyframe {}: {}", j, r.message));
+  }
+  for (int k = 0; k < params_.extra_updates; ++k) {
+    const Isam2Result extra = isam_.update();
+    if (!extra.ok()) {
+      throw InputError("Estimator::addKeyframe", 0, "",
+                       fmt::format("back-end step failed at keyframe {}: {}", j, extra.message));
+    }
   }
   // new_factor_indices follow the order of g: IMU, bias, then one per landmark.
   for (std::size_t k = 0; k < added_for.size(); ++k) {

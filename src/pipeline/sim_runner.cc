@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <random>
 
 #include <mvio/pipeline/sim_runner.h>
 
@@ -20,6 +21,22 @@ double percentile(std::vector<double> v, double q) {
 }
 
 }  // namespace
+
+std::pair<NavState, ImuBias> samplePriorMean(const sim::VioScenario& sc, const EstimatorParams& p) {
+  const Timestamp t0 = sc.frames.front().t_ns;
+  const NavState x = sc.truth(t0);
+  const ImuBias b = sc.trueBias(t0);
+  // Its own stream, so the sensor noise of a seed is unchanged.
+  std::mt19937_64 rng(sc.params.seed * 0x9E3779B97F4A7C15ULL + 0x51ED);
+  std::normal_distribution<double> n01;
+  const auto draw = [&](double sigma) {
+    return Vec3(sigma * n01(rng), sigma * n01(rng), sigma * n01(rng));
+  };
+  Vec9 d;
+  d << draw(p.prior_rotation_sigma), draw(p.prior_position_sigma), draw(p.prior_velocity_sigma);
+  const Vec3 dbg = draw(p.prior_gyro_bias_sigma), dba = draw(p.prior_accel_bias_sigma);
+  return {x.retract(d), ImuBias(b.gyro() + dbg, b.acc() + dba)};
+}
 
 KeyframeError scoreKeyframe(const KeyframeEstimate& e, const sim::VioScenario& sc) {
   const NavState t = sc.truth(e.t_ns);
@@ -44,17 +61,25 @@ EstimatorParams estimatorParamsFor(const sim::VioScenario& sc, EstimatorParams b
 Vec6 poseError(const Pose3& estimate, const Pose3& truth) {
   Vec6 e;
   e << estimate.rotation().local(truth.rotation()),
-      estimate.rotation().matrix().transpose() * (estimate.translation() - truth.translation());
+      estimate.rotation().matrix().transpose() * (truth.translation() - estimate.translation());
   return e;
 }
 
 SimRunResult runSimulatedSequence(const sim::VioScenario& sc, const EstimatorParams& params,
                                   int keyframe_every,
-                                  const std::function<void(const KeyframeEstimate&)>& on_keyframe) {
+                                  const std::function<void(const KeyframeEstimate&)>& on_keyframe,
+                                  bool sample_prior) {
   SimRunResult res;
   const auto start = std::chrono::steady_clock::now();
-  Estimator est(params, sc.frames.front().t_ns, sc.truth(sc.frames.front().t_ns),
-                sc.trueBias(sc.frames.front().t_ns));
+  const auto [x0, b0] = sample_prior ? samplePriorMean(sc, params)
+                                     : std::pair{sc.truth(sc.frames.front().t_ns),
+                                                 sc.trueBias(sc.frames.front().t_ns)};
+  Estimator est(params, sc.frames.front().t_ns, x0, b0);
+  {
+    std::vector<VisualObservation> first;
+    for (const auto& o : sc.frames.front().observations) first.push_back({o.track, o.xy});
+    est.observeFirst(first);
+  }
   res.online.push_back(est.first());
   std::size_t k = 0;
   std::vector<double> ms;

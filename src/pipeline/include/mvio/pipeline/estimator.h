@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <map>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include <mvio/factors/imu_factor.h>
@@ -36,6 +37,15 @@ struct EstimatorParams {
   double pixel_sigma = 1.0;     ///< [px]
   double focal_length = 450.0;  ///< [px], converts pixel noise to normalised units
   TriangulationOptions triangulation;
+  /// A landmark gets a structureless factor once it is seen from this many keyframes.
+  int min_observations = 2;
+  /// A landmark's factor uses at most its this many latest observations (0: all). Long
+  /// tracks otherwise tie every keyframe they span into each update.
+  int max_observations = 0;
+  /// Extra iSAM2 steps (relinearise and solve, no new factors) after each keyframe's update:
+  /// one Gauss-Newton step from the IMU prediction can leave the estimate short of the
+  /// optimum its covariance describes.
+  int extra_updates = 1;
   Isam2Params isam2;
   /// Prior standard deviations on the first state: rotation [rad], position [m],
   /// velocity [m/s], gyro bias [rad/s], accelerometer bias [m/s^2].
@@ -73,7 +83,13 @@ class Estimator {
   void addImu(const ImuSample& s);
   /// A keyframe at t_ns (after the last IMU sample up to it) with its observations.
   /// Throws InputError if t_ns does not follow the previous keyframe or no IMU covers it.
-  KeyframeEstimate addKeyframe(Timestamp t_ns, const std::vector<VisualObservation>& obs);
+  /// `initial`: the initial value of the new state (e.g. from an initialisation window);
+  /// without it the IMU prediction from the previous keyframe's estimate.
+  KeyframeEstimate addKeyframe(Timestamp t_ns, const std::vector<VisualObservation>& obs,
+                               const std::optional<std::pair<NavState, ImuBias>>& initial = {});
+  /// The observations of keyframe 0 (made where the estimator starts); call before the
+  /// second keyframe. A landmark gets its factor once a later keyframe sees it too.
+  void observeFirst(const std::vector<VisualObservation>& obs);
 
   std::size_t numKeyframes() const { return keyframe_times_.size(); }
   /// Current (smoothed) estimate of keyframe i.

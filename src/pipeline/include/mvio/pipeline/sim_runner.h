@@ -2,6 +2,7 @@
 /// Runs the estimator on a simulated sequence (known data association, keyframes every
 /// `keyframe_every` camera frames) and scores it against the simulated truth.
 #include <functional>
+#include <utility>
 #include <vector>
 
 #include <mvio/pipeline/estimator.h>
@@ -38,11 +39,23 @@ KeyframeError scoreKeyframe(const KeyframeEstimate& estimate, const sim::VioScen
 /// length and the outlier gate (5 pixel sigmas).
 EstimatorParams estimatorParamsFor(const sim::VioScenario& scenario, EstimatorParams base = {});
 
-/// The 6-D pose error of Knowl 10: [Log(R_est^T R_true), R_est^T (p_est - p_true)].
+/// The 6-D pose error e with truth = estimate (+) e in the tangent of the covariance
+/// (R Exp(dphi), p + R dp): [Log(R_est^T R_true), R_est^T (p_true - p_est)]. Knowl 10 writes
+/// the position part as R_est^T (p_est - p_true); that flips the sign of the rotation-position
+/// cross-covariance and so changes the NEES of a correlated estimate (docs/conventions.md).
 Vec6 poseError(const Pose3& estimate, const Pose3& truth);
 
+/// The prior mean of a run: the true first state and bias perturbed by one draw from the
+/// prior covariance of `params` (seeded by the scenario's seed, on a stream of its own). A
+/// prior centred on the truth would have zero error against a nonzero covariance, and the
+/// NEES of the first seconds would read low for that reason alone.
+std::pair<NavState, ImuBias> samplePriorMean(const sim::VioScenario& scenario,
+                                             const EstimatorParams& params);
+
+/// Runs the estimator over the scenario with a keyframe every `keyframe_every` frames. The
+/// prior mean is samplePriorMean() unless `sample_prior` is false (then the truth).
 SimRunResult runSimulatedSequence(
     const sim::VioScenario& scenario, const EstimatorParams& params, int keyframe_every = 10,
-    const std::function<void(const KeyframeEstimate&)>& on_keyframe = {});
+    const std::function<void(const KeyframeEstimate&)>& on_keyframe = {}, bool sample_prior = true);
 
 }  // namespace mvio
