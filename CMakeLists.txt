@@ -20,6 +20,17 @@ find_package(fmt REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# OpenCV is private to io (image files) and frontend (corners, KLT, RANSAC). Debian ships
+# OpenCV's CMake config only in the meta-package libopencv-dev, which pulls in VTK, Qt and
+# more, so the six component packages mvio needs are found here directly.
+find_path(OPENCV_INCLUDE_DIR opencv2/core.hpp PATH_SUFFIXES opencv4 REQUIRED)
+add_library(mvio_opencv INTERFACE)
+target_include_directories(mvio_opencv SYSTEM INTERFACE ${OPENCV_INCLUDE_DIR})
+foreach(component calib3d features2d video imgcodecs imgproc core)
+  find_library(OPENCV_${component}_LIBRARY opencv_${component} REQUIRED)
+  target_link_libraries(mvio_opencv INTERFACE ${OPENCV_${component}_LIBRARY})
+endforeach()
+add_library(mvio::opencv ALIAS mvio_opencv)
 # SuiteSparse's CCOLAMD (constrained fill-reducing ordering for iSAM2); Debian ships no CMake
 # config for it.
 find_library(CCOLAMD_LIBRARY ccolamd REQUIRED)
@@ -32,8 +43,10 @@ add_subdirectory(src/geometry)
 add_subdirectory(src/imu)
 add_subdirectory(src/graph)
 add_subdirectory(src/vision)
+add_subdirectory(src/frontend)
 add_subdirectory(src/factors)
 add_subdirectory(src/io)
+add_subdirectory(src/eval)
 add_subdirectory(src/sim)
 add_subdirectory(src/pipeline)
 add_subdirectory(src/experiments)

@@ -1,9 +1,16 @@
 // mvio simulate: write the built-in simulated sequence (the paper's scenario) in the EuRoC
-// layout, with the camera observations and the landmarks.
+// layout, with the camera observations and the landmarks, and optionally the rendered
+// camera images.
+#include <chrono>
+#include <cstdio>
+
 #include <fmt/format.h>
 
+#include <mvio/core/assert.h>
 #include <mvio/io/euroc_writer.h>
+#include <mvio/io/image_io.h>
 #include <mvio/io/output.h>
+#include <mvio/sim/renderer.h>
 #include <mvio/sim/vio_scenario.h>
 
 #include "commands.h"
@@ -15,7 +22,35 @@ struct SimulateOptions {
   std::string out;
   double duration_s = 80.0;
   std::uint64_t seed = 1;
+  bool render = false;
+  double render_noise = 2.0;
 };
+
+// cam0/data/<t_ns>.png for every camera frame, one at a time, and cam0/data.csv.
+void renderImages(const sim::VioScenario& sc, const SimulateOptions& o, const std::string& cam0) {
+  const sim::Scene scene(sim::sceneParamsFor(sc.params));
+  sim::RenderOptions ro;
+  ro.noise_sigma = o.render_noise;
+  const sim::Renderer renderer(sim::scenarioCamera(sc.params), ro);
+  std::string csv = "#timestamp [ns],filename\n";
+  const auto start = std::chrono::steady_clock::now();
+  const std::size_t n = sc.frames.size();
+  for (std::size_t k = 0; k < n; ++k) {
+    const Timestamp t = sc.frames[k].t_ns;
+    const std::string name = fmt::format("{}.png", t);
+    writeGrayPng(cam0 + "/data/" + name,
+                 renderer.render(scene, sim::cameraPose(sc, t),
+                                 sim::frameNoiseSeed(o.seed, static_cast<std::int64_t>(k))));
+    csv += fmt::format("{},{}\n", t, name);
+    if ((k + 1) % 200 == 0 || k + 1 == n) {
+      const double s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      fmt::print("rendered {}/{} frames ({:.1f} ms per frame)\n", k + 1, n, 1e3 * s / (k + 1));
+      std::fflush(stdout);
+    }
+  }
+  writeFileAtomically(cam0 + "/data.csv", csv);
+}
 
 int runSimulate(const SimulateOptions& o) {
   sim::VioScenarioParams sp;
@@ -42,11 +77,16 @@ int runSimulate(const SimulateOptions& o) {
       "%YAML:1.0\nsensor_type: camera\ncomment: mvio simulated pinhole camera\nT_BS:\n  cols: 4\n"
       "  rows: 4\n  data: [");
   for (int i = 0; i < 16; ++i) cam += fmt::format("{}{:.17g}", i ? ", " : "", T(i / 4, i % 4));
+  // The camera the observations and the rendered images use.
+  const PinholeRadtan camera = sim::scenarioCamera(sp);
+  const PinholeRadtan::Intrinsics& K = camera.intrinsics();
+  MVIO_ASSERT(K.k1 == 0 && K.k2 == 0 && K.p1 == 0 && K.p2 == 0, "the simulated camera is ideal");
   cam += fmt::format(
       "]\nrate_hz: {}\nresolution: [{}, {}]\ncamera_model: pinhole\nintrinsics: [{}, {}, {}, {}]\n"
       "distortion_model: radial-tangential\ndistortion_coefficients: [0.0, 0.0, 0.0, 0.0]\n"
       "pixel_noise_sigma: {}\n",
-      sp.camera_rate_hz, sp.width, sp.height, sp.focal, sp.focal, sp.cx, sp.cy, sp.pixel_sigma);
+      sp.camera_rate_hz, camera.width(), camera.height(), K.fx, K.fy, K.cx, K.cy, sp.pixel_sigma);
+  if (o.render) cam += fmt::format("image_noise_sigma: {}\n", o.render_noise);
   writeFileAtomically(mav + "/cam0/sensor.yaml", cam);
   std::string obs = "#timestamp [ns],track,landmark,u [px],v [px]\n";
   std::size_t n = 0;
@@ -64,6 +104,7 @@ int runSimulate(const SimulateOptions& o) {
                       sc.landmarks[l].z());
   }
   writeFileAtomically(o.out + "/landmarks.csv", lm);
+  if (o.render) renderImages(sc, o, mav + "/cam0");
   fmt::print("wrote {}: {} IMU samples, {} frames, {} observations, {} landmarks ({:.1f} m)\n",
              o.out, sc.imu.samples.size(), sc.frames.size(), n, sc.landmarks.size(),
              sc.distanceTravelled());
@@ -78,12 +119,19 @@ void addSimulateCommand(CLI::App& app, int* exit_code) {
       "simulate",
       "Write the built-in simulated sequence in the EuRoC layout: mav0/imu0 (data.csv, "
       "sensor.yaml), mav0/state_groundtruth_estimate0/data.csv, mav0/cam0/sensor.yaml and "
-      "observations.csv (timestamp, track, landmark, u, v), and landmarks.csv.");
+      "observations.csv (timestamp, track, landmark, u, v), and landmarks.csv; with --render "
+      "also the camera images, mav0/cam0/data/<t_ns>.png and data.csv.");
   cmd->add_option("--out", o->out, "output folder")->required();
   cmd->add_option("--duration", o->duration_s, "simulated duration [s]")
       ->check(CLI::Range(1.0, 3600.0))
       ->capture_default_str();
   cmd->add_option("--seed", o->seed, "random seed")->capture_default_str();
+  cmd->add_flag("--render", o->render,
+                "also render the camera images of the textured room (752x480, 20 Hz)");
+  cmd->add_option("--render-noise", o->render_noise,
+                  "Gaussian noise of the rendered images [grey levels]")
+      ->check(CLI::Range(0.0, 50.0))
+      ->capture_default_str();
   cmd->callback([o, exit_code] { *exit_code = runSimulate(*o); });
 }
 

@@ -9,5 +9,6 @@ void addPreintegrateCommand(CLI::App& app, int* exit_code);
 void addRunCommand(CLI::App& app, int* exit_code);
 void addExperimentCommand(CLI::App& app, int* exit_code);
 void addSimulateCommand(CLI::App& app, int* exit_code);
+void addEvalCommand(CLI::App& app, int* exit_code);
 
 }  // namespace mvio::app

@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   mvio::app::addPreintegrateCommand(app, &exit_code);
   mvio::app::addExperimentCommand(app, &exit_code);
   mvio::app::addSimulateCommand(app, &exit_code);
+  mvio::app::addEvalCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,5 +1,5 @@
 find_package(benchmark REQUIRED)
 add_executable(mvio_bench mvio_bench.cc)
-target_link_libraries(mvio_bench PRIVATE mvio::factors mvio::sim benchmark::benchmark)
+target_link_libraries(mvio_bench PRIVATE mvio::factors mvio::sim mvio::frontend mvio::io benchmark::benchmark)
 target_include_directories(mvio_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 mvio_set_warnings(mvio_bench)

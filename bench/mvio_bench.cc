@@ -4,10 +4,18 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <optional>
 
 #include <mvio/factors/imu_factor.h>
+#include <mvio/frontend/feature_tracker.h>
 #include <mvio/graph/isam2.h>
+#include <mvio/io/dataset.h>
+#include <mvio/io/image_io.h>
 #include <mvio/sim/imu_simulator.h>
+#include <mvio/sim/renderer.h>
 
 #include "testing/imu_chain.h"
 
@@ -134,6 +142,105 @@ void BM_Isam2Chain(benchmark::State& state) {
   state.counters["updates"] = static_cast<double>(n);
 }
 BENCHMARK(BM_Isam2Chain)->Arg(2000)->Iterations(1)->Unit(benchmark::kMillisecond);
+
+// Frames for the front-end: the 300 cam0 frames of EuRoC MH_05 (../shared/data, or
+// $MVIO_SHARED_DATA) with the gyro rotation between frames, else 100 rendered frames of the
+// simulated scenario with the true rotation.
+struct FrontendFrames {
+  std::string source;
+  std::shared_ptr<const CameraModel> camera;
+  std::vector<Timestamp> t;
+  std::vector<GrayImage> images;
+  std::vector<std::optional<SO3>> R_prev_cur;
+};
+
+FrontendFrames loadFrontendFrames() {
+  FrontendFrames f;
+  const char* env = std::getenv("MVIO_SHARED_DATA");
+  const std::filesystem::path shared =
+      env ? std::filesystem::path(env)
+          : std::filesystem::path(__FILE__).parent_path() / "../../shared/data";
+  const std::filesystem::path mh05 = shared / "euroc/MH_05_difficult_dev";
+  if (std::filesystem::exists(mh05)) {
+    const Dataset ds = openDataset(mh05.string());
+    f.source = "MH_05";
+    f.camera = ds.camera->makeModel();
+    const Vec3 bias = ds.ground_truth.empty() ? Vec3::Zero() : ds.ground_truth.front().bias.gyro();
+    std::size_t j = 0;
+    for (std::size_t k = 0; k < ds.images.size(); ++k) {
+      f.t.push_back(ds.images[k].t_ns);
+      f.images.push_back(readGrayImage(ds.images[k].path));
+      if (k == 0) {
+        f.R_prev_cur.emplace_back();
+        continue;
+      }
+      SO3 dR;  // gyro held over each sample interval, clipped to the frame interval
+      const Timestamp t0 = ds.images[k - 1].t_ns, t1 = ds.images[k].t_ns;
+      while (j + 1 < ds.imu.size() && ds.imu[j + 1].t_ns <= t0) ++j;
+      for (std::size_t i = j; i + 1 < ds.imu.size() && ds.imu[i].t_ns < t1; ++i) {
+        const Timestamp a = std::max(ds.imu[i].t_ns, t0), b = std::min(ds.imu[i + 1].t_ns, t1);
+        if (b > a) dR = dR * SO3::exp((ds.imu[i].omega_b - bias) * nsToSeconds(b - a));
+      }
+      f.R_prev_cur.push_back(frontend::cameraRotationFromBody(dR, ds.camera->T_b_c.rotation()));
+    }
+    return f;
+  }
+  sim::VioScenarioParams p;
+  p.duration_s = 6.0;
+  p.num_landmarks = 1;
+  const sim::VioScenario sc = sim::makeVioScenario(p);
+  const sim::Scene scene(sim::sceneParamsFor(p));
+  auto camera = std::make_shared<PinholeRadtan>(sim::scenarioCamera(p));
+  const sim::Renderer renderer(*camera);
+  f.source = "rendered";
+  f.camera = camera;
+  for (int k = 0; k < 100; ++k) {
+    const Timestamp t = secondsToNs(0.5) + k * 50'000'000LL;
+    f.t.push_back(t);
+    f.images.push_back(renderer.render(scene, sim::cameraPose(sc, t), sim::frameNoiseSeed(1, k)));
+    if (k == 0) {
+      f.R_prev_cur.emplace_back();
+    } else {
+      f.R_prev_cur.emplace_back(sim::cameraPose(sc, f.t[k - 1]).rotation().inverse() *
+                                sim::cameraPose(sc, t).rotation());
+    }
+  }
+  return f;
+}
+
+const FrontendFrames& frontendFrames() {
+  static const FrontendFrames f = loadFrontendFrames();
+  return f;
+}
+
+// FeatureTracker::track on one frame (default parameters, the gyro rotation prior) with
+// range(0) OpenCV threads; the sequence starts over with reset() at its end. Counters:
+// the median of FrameResult::ms and the mean number of features.
+void BM_FrontendTrack(benchmark::State& state) {
+  const FrontendFrames& f = frontendFrames();
+  const int saved = frontend::threads();
+  frontend::setThreads(static_cast<int>(state.range(0)));
+  frontend::FeatureTracker tracker(frontend::FrontendParams(), f.camera);
+  std::size_t k = 0;
+  std::vector<double> ms;
+  double features = 0.0;
+  for (auto _ : state) {
+    const frontend::FrameResult r = tracker.track(f.t[k], f.images[k], f.R_prev_cur[k]);
+    benchmark::DoNotOptimize(r.features.data());
+    ms.push_back(r.ms);
+    features += static_cast<double>(r.features.size());
+    if (++k == f.images.size()) {
+      k = 0;
+      tracker.reset();
+    }
+  }
+  frontend::setThreads(saved);
+  state.SetLabel(f.source);
+  state.counters["median_ms"] = percentile(ms, 0.5);
+  state.counters["p95_ms"] = percentile(ms, 0.95);
+  state.counters["features"] = features / static_cast<double>(ms.size());
+}
+BENCHMARK(BM_FrontendTrack)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace mvio

@@ -8,6 +8,9 @@ packages=(
   build-essential cmake
   libeigen3-dev libfmt-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev libsuitesparse-dev
   libgtest-dev libbenchmark-dev
+  libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-video-dev
+  libopencv-features2d-dev libopencv-calib3d-dev
+  chromium
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -26,8 +26,17 @@ mvio_add_test(test_factors SOURCES factors/test_factors.cc graph/test_graph_basi
               graph/test_batch_solver.cc graph/test_isam2.cc graph/test_pose_graph.cc
               factors/test_structureless.cc
               DEPS mvio::factors mvio::sim)
-mvio_add_test(test_io SOURCES io/test_readers.cc DEPS mvio::io)
+mvio_add_test(test_io SOURCES io/test_readers.cc io/test_dataset.cc DEPS mvio::io)
 mvio_add_test(test_cli SOURCES cli/test_cli.cc DEPS mvio::io nlohmann_json::nlohmann_json)
 add_dependencies(test_cli mvio)
+mvio_add_test(test_eval SOURCES eval/test_trajectory_eval.cc io/test_trajectory_io.cc DEPS mvio::eval)
+add_dependencies(test_eval mvio)
 mvio_add_test(test_vision SOURCES vision/test_camera.cc vision/test_triangulation.cc DEPS mvio::vision)
-mvio_add_test(test_pipeline SOURCES pipeline/test_estimator.cc DEPS mvio::pipeline mvio::experiments)
+mvio_add_test(test_pipeline SOURCES pipeline/test_estimator.cc pipeline/test_config.cc pipeline/test_initialization.cc DEPS mvio::pipeline mvio::experiments)
+mvio_add_test(test_renderer SOURCES sim/test_renderer.cc DEPS mvio::sim mvio::io mvio::opencv)
+add_dependencies(test_renderer mvio)
+mvio_add_test(test_cli_run SOURCES cli/test_cli_run.cc DEPS mvio::io nlohmann_json::nlohmann_json)
+add_dependencies(test_cli_run mvio)
+mvio_add_test(test_frontend SOURCES frontend/test_tracker.cc DEPS mvio::frontend mvio::sim mvio::io)
+mvio_add_test(test_vio_pipeline SOURCES pipeline/test_vio_pipeline.cc
+              DEPS mvio::pipeline mvio::eval mvio::sim mvio::io)

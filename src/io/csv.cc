@@ -66,6 +66,8 @@ std::int64_t CsvReader::integer(std::size_t i) const {
   return v;
 }
 
+std::string CsvReader::text(std::size_t i) const { return std::string(fields_.at(i)); }
+
 double CsvReader::real(std::size_t i) const {
   const std::string_view f = fields_.at(i);
   if (f.empty()) fail(i, "empty field");

@@ -10,6 +10,8 @@
 #include <mvio/io/csv.h>
 #include <mvio/io/euroc.h>
 
+#include "yaml_file.h"
+
 namespace mvio {
 namespace {
 
@@ -65,37 +67,17 @@ std::vector<GroundTruthState> readEurocGroundTruth(const std::string& path) {
 }
 
 ImuParams readImuSensorYaml(const std::string& path, const ImuParams& base) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path, 0, "", "cannot open file for reading");
-  // EuRoC files start with the OpenCV-style directive "%YAML:1.0", which is not YAML;
-  // drop directive lines before parsing.
-  std::stringstream text;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (!line.empty() && line[0] == '%') line.clear();
-    text << line << '\n';
-  }
-  YAML::Node root;
-  try {
-    root = YAML::Load(text.str());
-  } catch (const YAML::Exception& e) {
-    throw InputError(path, e.mark.line + 1, "", fmt::format("not valid YAML: {}", e.msg));
-  }
-  if (!root.IsMap()) throw InputError(path, 0, "", "expected a YAML map of sensor parameters");
+  YAML::Node root = detail::loadYamlFile(path);
+  // A Kalibr imu.yaml holds the same keys under "imu0".
+  if (!root["gyroscope_noise_density"] && root["imu0"] && root["imu0"].IsMap()) root = root["imu0"];
   ImuParams p = base;
   const auto get = [&](const char* key) {
-    const YAML::Node n = root[key];
-    if (!n) throw InputError(path, 0, key, "missing key");
-    try {
-      const double v = n.as<double>();
-      if (!std::isfinite(v) || v <= 0.0) {
-        throw InputError(path, n.Mark().line + 1, key,
-                         fmt::format("must be a finite positive density, got {}", v));
-      }
-      return v;
-    } catch (const YAML::Exception&) {
-      throw InputError(path, n.Mark().line + 1, key, "not a number");
+    const double v = detail::requireDouble(path, root, key);
+    if (v <= 0.0) {
+      throw InputError(path, detail::lineOf(root[key]), key,
+                       fmt::format("must be a finite positive density, got {}", v));
     }
+    return v;
   };
   p.gyro_noise_density = get("gyroscope_noise_density");
   p.accel_noise_density = get("accelerometer_noise_density");

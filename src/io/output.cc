@@ -86,7 +86,16 @@ std::string escape(const std::string& s) {
 std::string svgLinePlot(const std::vector<PlotSeries>& series, const PlotOptions& o) {
   static const char* kColors[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"};
   const double L = 80, R = o.width - 20, T = 40, B = o.height - 60;
-  const Axis ax = makeAxis(series, true, o.log_x), ay = makeAxis(series, false, o.log_y);
+  Axis ax = makeAxis(series, true, o.log_x), ay = makeAxis(series, false, o.log_y);
+  if (o.equal_aspect && !o.log_x && !o.log_y) {
+    // Widen the axis with the smaller scale so one unit spans the same pixels on both.
+    const double sx = (ax.hi - ax.lo) / (R - L), sy = (ay.hi - ay.lo) / (B - T);
+    Axis& a = sx < sy ? ax : ay;
+    const double pixels = sx < sy ? R - L : B - T;
+    const double half = 0.5 * std::max(sx, sy) * pixels, mid = 0.5 * (a.lo + a.hi);
+    a.lo = mid - half;
+    a.hi = mid + half;
+  }
   std::string svg = fmt::format(
       "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" "
       "font-family=\"sans-serif\" "

@@ -14,27 +14,14 @@
 #include <mvio/imu/preintegration.h>
 #include <mvio/io/euroc.h>
 
+#include "testing/run_cli.h"
 #include "testing/temp_dir.h"
 
 namespace mvio {
 namespace {
 
-struct Result {
-  int status;
-  std::string out;
-};
-
-// Runs the CLI with `args`, capturing stdout and stderr together.
-Result runCli(const std::string& args) {
-  const std::string cmd = fmt::format("'{}' {} 2>&1", MVIO_CLI_PATH, args);
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return {-1, "popen failed"};
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (std::size_t n = std::fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+using Result = testing::CliResult;
+using testing::runCli;
 
 // A small EuRoC imu0 folder: a rotating, accelerating motion at 200 Hz, with sensor.yaml.
 std::string writeImuFolder(const testing::TempDir& dir, bool with_yaml = true) {
@@ -148,7 +135,7 @@ TEST(CliPreintegrate, BadInputGivesAClearErrorAndNonzeroExit) {
 }
 
 TEST(CliRun, RunsTheEstimatorOnTheBuiltInSequence) {
-  const Result r = runCli("run --duration 10 --quiet");
+  const Result r = runCli("run --known-association --duration 10 --quiet");
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_NE(r.out.find("online position RMSE"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("back-end per keyframe"), std::string::npos) << r.out;

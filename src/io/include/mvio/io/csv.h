@@ -24,6 +24,8 @@ class CsvReader {
   /// Field i of the current row as an integer / a finite double; InputError otherwise.
   std::int64_t integer(std::size_t i) const;
   double real(std::size_t i) const;
+  /// Field i of the current row as text (trimmed).
+  std::string text(std::size_t i) const;
 
   /// Throws an InputError at the current line, naming field i.
   [[noreturn]] void fail(std::size_t i, const std::string& problem) const;

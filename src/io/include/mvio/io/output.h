@@ -19,6 +19,7 @@ struct PlotSeries {
 struct PlotOptions {
   std::string title, x_label, y_label;
   bool log_x = false, log_y = false;
+  bool equal_aspect = false;  ///< one unit spans the same length on both axes (maps)
   int width = 720, height = 480;
 };
 

@@ -1,0 +1,145 @@
+#include "run_output.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include <mvio/io/html_report.h>
+#include <mvio/io/output.h>
+
+namespace mvio::app {
+namespace {
+
+std::optional<double> median(std::vector<double> v) {
+  if (v.empty()) return std::nullopt;
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+nlohmann::json orNull(const std::optional<double>& v) {
+  return v ? nlohmann::json(*v) : nlohmann::json(nullptr);
+}
+
+ReportData reportData(const RunRecord& run, const eval::EvalResult& ev, const RunSummary& s) {
+  ReportData d;
+  d.title = run.title;
+  const double t0 = nsToSeconds(run.online.front().t_ns);
+  const auto add = [&](const std::string& k, const std::string& v) {
+    d.summary.emplace_back(k, v);
+  };
+  add("source", run.source);
+  add("alignment", std::string(eval::alignmentName(ev.alignment)));
+  add("ATE RMSE (online)",
+      fmt::format("{:.4f} m over {:.1f} m ({:.2f}%)", ev.ate_m.rmse, ev.distance_m,
+                  100.0 * ev.ate_m.rmse / std::max(ev.distance_m, 1e-9)));
+  if (s.smoothed) add("ATE RMSE (smoothed)", fmt::format("{:.4f} m", s.smoothed->ate_m.rmse));
+  add("rotation RMSE (online)", fmt::format("{:.3f} deg", ev.rotation_deg.rmse));
+  for (const auto& r : ev.rpe) {
+    if (r.count == 0) continue;
+    add(fmt::format("RPE {:g} m", r.length_m),
+        fmt::format("{:.3f} m ({:.2f}%), {:.3f} deg, {} segments", r.translation_m.mean,
+                    r.translation_pct.mean, r.rotation_deg.mean, r.count));
+  }
+  if (s.nees) {
+    add("mean pose NEES", fmt::format("{:.2f} (6 when consistent); {:.0f}% of poses inside the "
+                                      "95% bounds",
+                                      s.nees->mean, 100.0 * s.nees->fraction_within_95));
+  }
+  const auto& m = s.metrics;
+  if (!m["backend_ms_median"].is_null()) {
+    add("back-end median",
+        fmt::format("{:.2f} ms per keyframe", m["backend_ms_median"].get<double>()));
+  }
+  if (!m["frontend_ms_median"].is_null()) {
+    add("front-end median",
+        fmt::format("{:.2f} ms per frame", m["frontend_ms_median"].get<double>()));
+  }
+  add("run time",
+      fmt::format("{:.2f} s for {:.1f} s of data ({:.0f}x real time)", run.wall_s,
+                  run.data_duration_s, run.data_duration_s / std::max(run.wall_s, 1e-9)));
+  // The ground truth in the estimate's frame at the matched times, so the two overlay.
+  d.estimate.name = "estimate (online)";
+  for (const auto& x : run.online) {
+    d.estimate.t_s.push_back(nsToSeconds(x.t_ns) - t0);
+    d.estimate.x.push_back(x.T_w_b.translation().x());
+    d.estimate.y.push_back(x.T_w_b.translation().y());
+    d.estimate.z.push_back(x.T_w_b.translation().z());
+  }
+  d.ground_truth.name = "ground truth";
+  for (const auto& g : run.ground_truth) {
+    const Vec3 p = ev.transform.applyInverse(g.T_w_b).translation();
+    d.ground_truth.t_s.push_back(nsToSeconds(g.t_ns) - t0);
+    d.ground_truth.x.push_back(p.x());
+    d.ground_truth.y.push_back(p.y());
+    d.ground_truth.z.push_back(p.z());
+  }
+  for (const auto& e : ev.per_pose) {
+    d.error_t_s.push_back(nsToSeconds(e.t_ns) - t0);
+    d.position_error_m.push_back(e.position_m);
+    d.rotation_error_deg.push_back(e.rotation_deg);
+  }
+  for (const auto& f : run.timing) {
+    d.frame_t_s.push_back(nsToSeconds(f.t_ns) - t0);
+    d.frontend_ms.push_back(f.frontend_ms.value_or(NAN));
+    d.backend_ms.push_back(f.backend_ms.value_or(NAN));
+  }
+  if (std::all_of(d.frontend_ms.begin(), d.frontend_ms.end(),
+                  [](double v) { return std::isnan(v); })) {
+    d.frontend_ms.clear();
+  }
+  return d;
+}
+
+}  // namespace
+
+RunSummary finishRun(const RunRecord& run, eval::Alignment alignment, const std::string& out) {
+  RunSummary s;
+  std::vector<double> fe, be;
+  for (const auto& f : run.timing) {
+    if (f.frontend_ms) fe.push_back(*f.frontend_ms);
+    if (f.backend_ms) be.push_back(*f.backend_ms);
+  }
+  nlohmann::json& m = s.metrics;
+  m["source"] = run.source;
+  m["keyframes"] = run.online.size();
+  m["data_duration_s"] = run.data_duration_s;
+  m["wall_s"] = run.wall_s;
+  m["realtime_factor"] = run.data_duration_s / std::max(run.wall_s, 1e-9);
+  m["frontend_ms_median"] = orNull(median(fe));
+  m["backend_ms_median"] = orNull(median(be));
+  if (!run.ground_truth.empty()) {
+    eval::EvalOptions o;
+    o.alignment = alignment;
+    s.online = eval::evaluate(run.online, run.ground_truth, o);
+    s.smoothed = eval::evaluate(run.smoothed, run.ground_truth, o);
+    m.update(eval::toJson(*s.online));
+    m["smoothed"] = eval::toJson(*s.smoothed);
+    s.nees = s.online->nees;
+    if (run.anchored_in_ground_truth_frame) {
+      o.alignment = eval::Alignment::kNone;
+      const eval::EvalResult raw = eval::evaluate(run.online, run.ground_truth, o);
+      s.nees = raw.nees;
+      if (raw.nees) {
+        m["nees"] = eval::toJson(raw)["nees"];
+        m["nees"]["alignment"] = "none (the estimate is anchored in the ground-truth frame)";
+      }
+    }
+  }
+  m.update(run.extra);
+  if (out.empty()) return s;
+  writeTumTrajectory(out + "/trajectory.tum", run.online);
+  writeFullStateCsv(out + "/states.csv", run.online);
+  writeTumTrajectory(out + "/trajectory_smoothed.tum", run.smoothed);
+  writeFullStateCsv(out + "/states_smoothed.csv", run.smoothed);
+  if (!run.config_yaml.empty()) writeFileAtomically(out + "/config.yaml", run.config_yaml);
+  if (s.online) {
+    writeFullStateCsv(out + "/groundtruth.csv", run.ground_truth);
+    writeFileAtomically(out + "/metrics.json", m.dump(2) + "\n");
+    writeFileAtomically(out + "/report.html", htmlReport(reportData(run, *s.online, s)));
+  }
+  return s;
+}
+
+}  // namespace mvio::app

@@ -1,0 +1,51 @@
+#pragma once
+// What `mvio run --out DIR` writes, for the simulated sequence and for recordings alike:
+// trajectory.tum and states.csv (the estimate of each keyframe when it was made),
+// trajectory_smoothed.tum and states_smoothed.csv (the final estimate of every keyframe),
+// config.yaml (the configuration in force), and, when ground truth is present,
+// groundtruth.csv, metrics.json and report.html. Every file is written whole or not at all.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include <mvio/eval/trajectory_eval.h>
+#include <mvio/io/trajectory_io.h>
+
+namespace mvio::app {
+
+struct FrameTiming {
+  Timestamp t_ns = 0;
+  std::optional<double> frontend_ms;  ///< none with known data association
+  std::optional<double> backend_ms;   ///< keyframes only
+};
+
+struct RunRecord {
+  std::string title;        ///< e.g. "mvio run: built-in simulated sequence"
+  std::string source;       ///< dataset folder or "simulated"
+  Trajectory online;        ///< estimate at each keyframe, when it was made
+  Trajectory smoothed;      ///< final estimate of every keyframe
+  Trajectory ground_truth;  ///< empty if there is none
+  std::vector<FrameTiming> timing;
+  double data_duration_s = 0.0;  ///< seconds of sensor data processed
+  double wall_s = 0.0;           ///< processing time for all of it
+  std::string config_yaml;       ///< formatRunConfig of the values in force
+  /// The estimate is anchored in the ground truth's frame (a simulation started from the
+  /// true state): the NEES is then evaluated without alignment, since an alignment fitted
+  /// to the errors would move the well-known first poses away from the truth.
+  bool anchored_in_ground_truth_frame = false;
+  nlohmann::json extra = nlohmann::json::object();  ///< more metrics (merged into metrics.json)
+};
+
+struct RunSummary {
+  std::optional<eval::EvalResult> online, smoothed;
+  std::optional<eval::NeesResult> nees;  ///< of the online estimate
+  nlohmann::json metrics;
+};
+
+/// Evaluates the run against its ground truth (if any) with `alignment`, and writes the
+/// files into `out_dir` when it is non-empty.
+RunSummary finishRun(const RunRecord& run, eval::Alignment alignment, const std::string& out_dir);
+
+}  // namespace mvio::app

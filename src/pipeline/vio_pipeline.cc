@@ -1,0 +1,313 @@
+#include <mvio/pipeline/vio_pipeline.h>
+
+#include <algorithm>
+#include <chrono>
+#include <unordered_map>
+
+#include <fmt/format.h>
+
+#include <mvio/core/error.h>
+
+namespace mvio {
+namespace {
+
+double msSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+VioPipeline::VioPipeline(const PipelineParams& params, std::shared_ptr<const CameraModel> camera)
+    : params_(params), camera_(camera), tracker_(params.frontend, camera) {}
+
+VioPipeline::~VioPipeline() = default;
+
+void VioPipeline::addImu(const ImuSample& s) {
+  if (!imu_.empty() && s.t_ns <= imu_.back().t_ns) {
+    throw InputError("VioPipeline::addImu", 0, "t_ns",
+                     fmt::format("IMU timestamp {} does not follow {}", s.t_ns, imu_.back().t_ns));
+  }
+  if (!s.omega_b.allFinite() || !s.acc_b.allFinite()) {
+    throw InputError("VioPipeline::addImu", 0, "sample",
+                     fmt::format("non-finite IMU sample at {}", s.t_ns));
+  }
+  imu_.push_back(s);
+}
+
+PreintegratedImu VioPipeline::integrate(Timestamp from, Timestamp to, const ImuBias& bias) const {
+  PreintegratedImu pim(params_.estimator.imu, bias);
+  if (to > from) integrateHeld(&pim, imu_, from, to);
+  return pim;
+}
+
+std::vector<VisualObservation> VioPipeline::observations(const frontend::FrameResult& f) {
+  std::vector<VisualObservation> obs;
+  obs.reserve(f.features.size());
+  for (const auto& ft : f.features) obs.push_back({ft.track, ft.xy});
+  return obs;
+}
+
+bool VioPipeline::isKeyframe(const frontend::FrameResult& f) const {
+  const double dt = nsToSeconds(f.t_ns - last_keyframe_.t_ns);
+  if (dt < params_.keyframe_min_interval_s) return false;
+  if (dt >= params_.keyframe_max_interval_s) return true;
+  std::unordered_map<std::uint64_t, Vec2> at_kf;
+  for (const auto& ft : last_keyframe_.features) at_kf.emplace(ft.track, ft.uv);
+  const PreintegratedImu pim = integrate(last_keyframe_.t_ns, f.t_ns, last_estimate_.bias);
+  const SO3 R_kf_cur = frontend::cameraRotationFromBody(SO3::projected(pim.deltaR()),
+                                                        params_.estimator.T_b_c.rotation());
+  std::vector<double> parallax;
+  for (const auto& ft : f.features) {
+    const auto it = at_kf.find(ft.track);
+    if (it == at_kf.end()) continue;
+    const auto pred = frontend::predictPixel(*camera_, it->second, R_kf_cur);
+    if (pred) parallax.push_back((*pred - ft.uv).norm());
+  }
+  if (parallax.size() <
+      params_.keyframe_min_shared * static_cast<double>(last_keyframe_.features.size())) {
+    return true;
+  }
+  if (parallax.empty()) return false;
+  const auto mid = parallax.begin() + static_cast<std::ptrdiff_t>(parallax.size() / 2);
+  std::nth_element(parallax.begin(), mid, parallax.end());
+  return *mid >= params_.keyframe_parallax_px;
+}
+
+void VioPipeline::startEstimator(const std::vector<PendingKeyframe>& window,
+                                 const std::vector<NavState>& states,
+                                 const std::vector<ImuBias>& biases, FrameOutput* out) {
+  EstimatorParams ep = params_.estimator;
+  ep.prior_rotation_sigma = params_.init_rotation_sigma;
+  ep.prior_velocity_sigma = params_.init_velocity_sigma;
+  ep.prior_gyro_bias_sigma = params_.init_gyro_bias_sigma;
+  ep.prior_accel_bias_sigma = params_.init_accel_bias_sigma;
+  estimator_ = std::make_unique<Estimator>(ep, window[0].t_ns, states[0], biases[0]);
+  estimator_->observeFirst(window[0].obs);
+  fed_until_ = window[0].t_ns;
+  last_estimate_ = estimator_->first();
+  for (std::size_t k = 1; k < window.size(); ++k) {
+    for (const ImuSample& s : imu_) {
+      if (s.t_ns > fed_until_ && s.t_ns <= window[k].t_ns) estimator_->addImu(s);
+    }
+    fed_until_ = window[k].t_ns;
+    last_estimate_ =
+        estimator_->addKeyframe(window[k].t_ns, window[k].obs, std::pair{states[k], biases[k]});
+  }
+  last_keyframe_ = window.back();
+  out->keyframe = true;
+}
+
+bool VioPipeline::imageStill(Timestamp t_ns) const {
+  const Timestamp from = t_ns - secondsToNs(params_.static_init.window_s);
+  int n = 0;
+  for (auto it = flow_.rbegin(); it != flow_.rend() && it->first >= from; ++it, ++n) {
+    if (it->second > params_.static_max_flow_px) return false;
+  }
+  // Enough frames to judge: at least half the window at 10 Hz.
+  return n >= static_cast<int>(5.0 * params_.static_init.window_s);
+}
+
+bool VioPipeline::tryInitialize(Timestamp t_ns, FrameOutput* out) {
+  const auto start = std::chrono::steady_clock::now();
+  const PendingKeyframe& current = window_.back();
+  bool done = false;
+  if (params_.allow_static_init && imageStill(t_ns)) {
+    std::vector<ImuSample> upto;
+    for (const ImuSample& s : imu_) {
+      if (s.t_ns <= t_ns) upto.push_back(s);
+    }
+    std::string why;
+    if (const auto s = staticInitialize(upto, params_.estimator.imu, params_.static_init, &why)) {
+      // At rest: the state at the frame is the state at the last IMU sample.
+      startEstimator({current}, {s->x}, {s->bias}, out);
+      out->event = "initialised: " + s->report;
+      done = true;
+    }
+  }
+  if (!done && static_cast<int>(window_.size()) >= params_.init_keyframes) {
+    std::vector<WindowKeyframe> w;
+    for (const auto& k : window_) w.push_back({k.t_ns, k.obs});
+    const AlignmentResult r = alignVisualInertial(w, imu_, params_.estimator, params_.alignment);
+    if (r.ok) {
+      // Gravity and velocity at the window's first keyframe, in its body frame: the alignment
+      // is accepted when the previous attempt (one keyframe fewer) agrees with it, so a
+      // window too short to hold the scale and gravity grows until it does.
+      const Mat3 Rt = r.states.front().rotation().matrix().transpose();
+      const Vec3 down = Rt * params_.estimator.imu.gravity_w.normalized();
+      const Vec3 v0 = Rt * r.states.front().velocity();
+      bool agrees = false;
+      std::string disagreement;
+      if (prev_alignment_ && prev_alignment_->first_t == window_.front().t_ns) {
+        const double angle =
+            std::acos(std::clamp(down.dot(prev_alignment_->down), -1.0, 1.0)) * 180.0 / M_PI;
+        const double dv = (v0 - prev_alignment_->v0).norm();
+        agrees = angle <= params_.init_agreement_deg &&
+                 dv <= params_.init_agreement_velocity * std::max(0.5, v0.norm());
+        disagreement = fmt::format(
+            "gravity {:.2f} deg and velocity {:.2f} m/s from the previous "
+            "window's",
+            angle, dv);
+      }
+      if (agrees || params_.init_agreement_deg <= 0.0) {
+        startEstimator(window_, r.states, r.biases, out);
+        out->event = "initialised: " + r.why;
+        done = true;
+      } else {
+        prev_alignment_ = PrevAlignment{window_.front().t_ns, down, v0};
+        out->event =
+            "not initialised yet: " +
+            (disagreement.empty() ? std::string("first alignment, to be confirmed") : disagreement);
+        if (static_cast<int>(window_.size()) >= params_.init_max_keyframes) {
+          window_.erase(window_.begin());
+          prev_alignment_.reset();
+        }
+      }
+    } else {
+      out->event = "not initialised yet: " + r.why;
+      window_.erase(window_.begin());
+      prev_alignment_.reset();
+    }
+  }
+  out->backend_ms += msSince(start);
+  if (done) {
+    window_.clear();
+    prev_alignment_.reset();
+  }
+  return done;
+}
+
+void VioPipeline::reset(const std::string& why, FrameOutput* out) {
+  estimator_.reset();
+  window_.clear();
+  prev_alignment_.reset();
+  ++reinitializations_;
+  out->event = "re-initialising: " + why;
+}
+
+FrameOutput VioPipeline::addFrame(Timestamp t_ns, const GrayImage& image) {
+  FrameOutput out;
+  out.t_ns = t_ns;
+  if (last_frame_ && t_ns <= *last_frame_) {
+    throw InputError("VioPipeline::addFrame", 0, "t_ns",
+                     fmt::format("frame timestamp {} does not follow {}", t_ns, *last_frame_));
+  }
+  if (imu_.empty() || imu_.front().t_ns > t_ns) {
+    // Nothing to propagate with yet: track only.
+    const frontend::FrameResult f = tracker_.track(t_ns, image);
+    out.frontend_ms = f.ms;
+    out.features = static_cast<int>(f.features.size());
+    last_frame_ = t_ns;
+    out.event = "waiting for IMU";
+    return out;
+  }
+  // The gyro's rotation since the previous frame seeds KLT.
+  std::optional<SO3> R_prev_cur;
+  const ImuBias bias = estimator_ ? last_estimate_.bias : ImuBias();
+  if (last_frame_) {
+    const PreintegratedImu pim = integrate(*last_frame_, t_ns, bias);
+    if (pim.numSamples() > 0) {
+      R_prev_cur = frontend::cameraRotationFromBody(SO3::projected(pim.deltaR()),
+                                                    params_.estimator.T_b_c.rotation());
+    }
+  }
+  const frontend::FrameResult f = tracker_.track(t_ns, image, R_prev_cur);
+  last_frame_ = t_ns;
+  out.frontend_ms = f.ms;
+  out.features = static_cast<int>(f.features.size());
+  out.tracked = f.tracked;
+  out.tracks = f.features;
+  {
+    std::vector<double> d;
+    std::unordered_map<std::uint64_t, Vec2> uv;
+    for (const auto& ft : f.features) {
+      uv.emplace(ft.track, ft.uv);
+      const auto it = prev_uv_.find(ft.track);
+      if (it != prev_uv_.end()) d.push_back((ft.uv - it->second).norm());
+    }
+    prev_uv_ = std::move(uv);
+    if (d.size() >= 10) {
+      std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+      flow_.emplace_back(t_ns, d[d.size() / 2]);
+    } else {
+      flow_.emplace_back(t_ns, 1e9);  // no evidence of stillness
+    }
+    if (flow_.size() > 400) flow_.erase(flow_.begin(), flow_.begin() + 200);
+  }
+  if (!f.ok()) {
+    if (lost_since_ < 0) lost_since_ = t_ns;
+    out.event = fmt::format("tracking lost ({} features)", f.features.size());
+    if (estimator_ && nsToSeconds(t_ns - lost_since_) > params_.reinit_after_s) {
+      reset(fmt::format("no usable features for {:.1f} s", nsToSeconds(t_ns - lost_since_)), &out);
+      lost_since_ = -1;
+    }
+  } else {
+    lost_since_ = -1;
+  }
+
+  if (!estimator_) {
+    const PendingKeyframe pk{t_ns, observations(f), f.features};
+    if (window_.empty() ||
+        nsToSeconds(t_ns - window_.back().t_ns) >= params_.init_keyframe_interval_s) {
+      window_.push_back(pk);
+      if (!tryInitialize(t_ns, &out)) return out;
+    } else {
+      return out;
+    }
+  } else if (isKeyframe(f)) {
+    const auto start = std::chrono::steady_clock::now();
+    for (const ImuSample& s : imu_) {
+      if (s.t_ns > fed_until_ && s.t_ns <= t_ns) estimator_->addImu(s);
+    }
+    fed_until_ = t_ns;
+    try {
+      last_estimate_ = estimator_->addKeyframe(t_ns, observations(f));
+      last_keyframe_ = {t_ns, observations(f), f.features};
+      out.keyframe = true;
+    } catch (const InputError& e) {
+      reset(e.what(), &out);
+      out.backend_ms = msSince(start);
+      return out;
+    }
+    out.backend_ms = msSince(start);
+  }
+
+  out.initialized = true;
+  if (out.keyframe) {
+    out.T_w_b = last_estimate_.T_w_b;
+    out.v_w = last_estimate_.v_w;
+    out.bias = last_estimate_.bias;
+    out.pose_covariance = last_estimate_.pose_covariance;
+  } else {
+    const PreintegratedImu pim = integrate(last_estimate_.t_ns, t_ns, last_estimate_.bias);
+    const NavState x =
+        pim.numSamples() > 0
+            ? pim.predict(NavState(last_estimate_.T_w_b, last_estimate_.v_w), last_estimate_.bias)
+            : NavState(last_estimate_.T_w_b, last_estimate_.v_w);
+    out.T_w_b = x.pose();
+    out.v_w = x.velocity();
+    out.bias = last_estimate_.bias;
+  }
+  if (!out.T_w_b.translation().allFinite() || !out.v_w.allFinite()) {
+    reset("the estimate became non-finite", &out);
+    out.initialized = false;
+    return out;
+  }
+  // Drop IMU samples no one needs any more (keep a static-initialisation window).
+  if (imu_.size() > 4000) {
+    const Timestamp keep = std::min(last_estimate_.t_ns, t_ns) - secondsToNs(2.0);
+    const auto it =
+        std::find_if(imu_.begin(), imu_.end(), [&](const ImuSample& s) { return s.t_ns >= keep; });
+    if (it != imu_.begin() && it != imu_.end()) imu_.erase(imu_.begin(), std::prev(it));
+  }
+  return out;
+}
+
+std::vector<KeyframeEstimate> VioPipeline::keyframes() const {
+  std::vector<KeyframeEstimate> out;
+  if (!estimator_) return out;
+  for (std::size_t i = 0; i < estimator_->numKeyframes(); ++i)
+    out.push_back(estimator_->estimate(i));
+  return out;
+}
+
+}  // namespace mvio

@@ -1,0 +1,113 @@
+// `mvio run` as a user runs it: --print-config, --config, --out with its trajectories,
+// metrics.json (reproduced by `mvio eval` on the written files) and report.html, which must
+// load in headless Chromium without errors and draw its plots.
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <mvio/io/trajectory_io.h>
+
+#include "testing/run_cli.h"
+#include "testing/temp_dir.h"
+
+namespace mvio {
+namespace {
+namespace fs = std::filesystem;
+using testing::runCli;
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+TEST(CliRunConfig, PrintConfigIsAValidConfigurationFile) {
+  const auto printed = runCli("run --print-config");
+  ASSERT_EQ(printed.status, 0) << printed.out;
+  EXPECT_NE(printed.out.find("pixel_sigma: 1"), std::string::npos) << printed.out;
+  EXPECT_NE(printed.out.find("[m/s^2/sqrt(Hz)]"), std::string::npos) << printed.out;
+  testing::TempDir dir;
+  const std::string cfg = dir.write("c.yaml", printed.out);
+  const auto again = runCli(fmt::format("run --config '{}' --print-config", cfg));
+  ASSERT_EQ(again.status, 0) << again.out;
+  EXPECT_EQ(again.out, printed.out);
+  // A value set in the file is in force.
+  const std::string changed = dir.write("d.yaml", "vision:\n  max_reprojection_error_px: 4\n");
+  const auto d = runCli(fmt::format("run --config '{}' --print-config", changed));
+  EXPECT_NE(d.out.find("max_reprojection_error_px: 4 "), std::string::npos) << d.out;
+}
+
+TEST(CliRunConfig, UnknownKeyExitsTwoNamingFileLineAndKey) {
+  testing::TempDir dir;
+  const std::string cfg = dir.write("c.yaml", "vision:\n  pixel_sigma: 1\n  pixle_sigma: 2\n");
+  const auto r = runCli(fmt::format("run --config '{}'", cfg));
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_NE(r.out.find(cfg + ":3: field 'vision.pixle_sigma': unknown key"), std::string::npos)
+      << r.out;
+}
+
+TEST(CliRunOut, WritesTrajectoriesMetricsAndAReportThatLoads) {
+  testing::TempDir dir;
+  const fs::path out = dir.path() / "run";
+  const auto r =
+      runCli(fmt::format("run --known-association --duration 12 --quiet --out '{}'", out.string()));
+  ASSERT_EQ(r.status, 0) << r.out;
+  for (const char* f :
+       {"trajectory.tum", "states.csv", "trajectory_smoothed.tum", "states_smoothed.csv",
+        "groundtruth.csv", "config.yaml", "metrics.json", "report.html"}) {
+    EXPECT_TRUE(fs::is_regular_file(out / f)) << f;
+  }
+  for (const auto& e : fs::directory_iterator(out)) {
+    EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos) << "left over: " << e.path();
+  }
+  const nlohmann::json m = nlohmann::json::parse(slurp(out / "metrics.json"));
+  for (const char* k : {"ate_rmse_m", "alignment", "rpe", "duration_s", "distance_m",
+                        "frontend_ms_median", "backend_ms_median"}) {
+    EXPECT_TRUE(m.contains(k)) << k;
+  }
+  EXPECT_EQ(m["alignment"], "se3");
+  const double ate = m["ate_rmse_m"].get<double>();
+  EXPECT_GT(ate, 0.0);
+  EXPECT_LT(ate, 0.5);  // 12 s, about 18 m: a few cm to decimetres
+  EXPECT_GT(m["distance_m"].get<double>(), 10.0);
+  EXPECT_GT(m["backend_ms_median"].get<double>(), 0.0);
+  EXPECT_TRUE(m["frontend_ms_median"].is_null());  // known data association
+
+  // The written trajectory holds every keyframe with its covariance.
+  const Trajectory states = readFullStateCsv((out / "states.csv").string());
+  EXPECT_EQ(states.size(), m["keyframes"].get<std::size_t>());
+  ASSERT_TRUE(states.front().pose_covariance.has_value());
+
+  // mvio eval on the written files reproduces the metrics.
+  const auto ev = runCli(fmt::format(
+      "eval --est '{}' --gt '{}' --align se3 --json '{}'", (out / "states.csv").string(),
+      (out / "groundtruth.csv").string(), (dir.path() / "eval.json").string()));
+  ASSERT_EQ(ev.status, 0) << ev.out;
+  const nlohmann::json e = nlohmann::json::parse(slurp(dir.path() / "eval.json"));
+  EXPECT_NEAR(e["ate_rmse_m"].get<double>(), ate, 1e-9);
+
+  // report.html: self-contained, and in a headless browser it draws all its plots.
+  const std::string html = slurp(out / "report.html");
+  EXPECT_EQ(html.find("http://"), html.find("http://www.w3.org/2000/svg"));  // SVG namespace only
+  EXPECT_EQ(html.find("https://"), std::string::npos);
+  EXPECT_EQ(html.find(" src="), std::string::npos);
+  if (!fs::exists("/usr/bin/chromium")) {
+    GTEST_SKIP() << "chromium is not installed (scripts/setup.sh installs it): report.html not "
+                    "checked in a browser";
+  }
+  const auto dom = testing::runShell(
+      fmt::format("timeout 120 /usr/bin/chromium --headless --no-sandbox --disable-gpu --dump-dom "
+                  "'file://{}' 2>/dev/null",
+                  (out / "report.html").string()));
+  ASSERT_EQ(dom.status, 0) << dom.out;
+  EXPECT_NE(dom.out.find("data-errors=\"0\""), std::string::npos) << dom.out.substr(0, 400);
+  // Top view, height, position error, rotation error, timing.
+  EXPECT_NE(dom.out.find("data-plots=\"5\""), std::string::npos) << dom.out.substr(0, 400);
+}
+
+}  // namespace
+}  // namespace mvio
