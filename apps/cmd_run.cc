@@ -140,7 +140,8 @@ int runSimulatedVio(const RunOptions& o) {
              r.smoothed_position_rmse_m, r.smoothed_rotation_rmse_deg);
   if (s.online) {
     fmt::print("ATE RMSE after {} alignment: online {:.3f} m, smoothed {:.3f} m\n",
-               eval::alignmentName(alignment), s.online->ate_m.rmse, s.smoothed->ate_m.rmse);
+               eval::alignmentName(alignment), s.online->ate_m.rmse,
+               s.smoothed ? s.smoothed->ate_m.rmse : NAN);
   }
   fmt::print("mean pose NEES {:.2f} (6 for a consistent estimator)\n", r.mean_nees);
   fmt::print(
@@ -175,6 +176,7 @@ void processFrames(VioPipeline& vio, const std::vector<ImuSample>& imu,
                    bool count_image_time = true) {
   const auto start = std::chrono::steady_clock::now();
   double image_s = 0.0;  // producing the images (reading files, or rendering)
+  int reinits = 0;
   const double span = nsToSeconds(times.back() - times.front());
   ProgressBar bar("mvio run", span, "s");
   std::size_t k = 0;
@@ -194,6 +196,10 @@ void processFrames(VioPipeline& vio, const std::vector<ImuSample>& imu,
       fmt::print("{:.3f} s: {}\n", nsToSeconds(times[i] - times.front()), f.event);
     }
     if (on_frame) on_frame(f);
+    if (vio.reinitializations() != reinits) {
+      reinits = vio.reinitializations();
+      rec->evaluated_from = rec->online.size();  // a new world frame starts here
+    }
     if (!f.initialized) continue;
     TrajectoryState s;
     s.t_ns = f.t_ns;
@@ -237,7 +243,7 @@ int printImageRunSummary(const RunRecord& rec, const RunSummary& s, eval::Alignm
         "ATE RMSE ({}): every frame {:.3f} m ({:.2f}% of {:.1f} m), smoothed keyframes {:.3f} m\n",
         eval::alignmentName(alignment), s.online->ate_m.rmse,
         100.0 * s.online->ate_m.rmse / std::max(s.online->distance_m, 1e-9), s.online->distance_m,
-        s.smoothed->ate_m.rmse);
+        s.smoothed ? s.smoothed->ate_m.rmse : NAN);
   }
   const auto& m = s.metrics;
   fmt::print("front-end median {:.2f} ms per frame; back-end median {:.2f} ms per keyframe\n",
@@ -258,7 +264,14 @@ int runDataset(const RunOptions& o) {
   if (!d.camera || d.images.empty()) {
     throw InputError(o.dataset, 0, "", "the dataset has no camera images (cam0/data.csv)");
   }
-  if (config.use_dataset_imu_noise && d.imu_noise) config.estimator.imu = *d.imu_noise;
+  if (config.use_dataset_imu_noise && d.imu_noise) {
+    // The densities only: gravity stays as configured.
+    ImuParams& imu = config.estimator.imu;
+    imu.gyro_noise_density = d.imu_noise->gyro_noise_density;
+    imu.accel_noise_density = d.imu_noise->accel_noise_density;
+    imu.gyro_random_walk = d.imu_noise->gyro_random_walk;
+    imu.accel_random_walk = d.imu_noise->accel_random_walk;
+  }
   std::shared_ptr<const CameraModel> camera = d.camera->makeModel();
   const PipelineParams pp = pipelineParamsFrom(config, camera->focalLength(), d.camera->T_b_c);
   if (o.print_config) {
@@ -279,8 +292,18 @@ int runDataset(const RunOptions& o) {
   std::vector<Timestamp> times;
   for (const auto& img : d.images) times.push_back(img.t_ns);
   processFrames(
-      vio, d.imu, times, [&](std::size_t i) { return readGrayImage(d.images[i].path); }, o.quiet,
-      &rec);
+      vio, d.imu, times,
+      [&](std::size_t i) {
+        GrayImage img = readGrayImage(d.images[i].path);
+        if (img.width != d.camera->width || img.height != d.camera->height) {
+          throw InputError(
+              d.images[i].path, 0, "",
+              fmt::format("the image is {}x{}; the calibration ({}) says {}x{}", img.width,
+                          img.height, d.camera->source, d.camera->width, d.camera->height));
+        }
+        return img;
+      },
+      o.quiet, &rec);
   if (rec.online.size() < 2)
     return printImageRunSummary(rec, {}, alignment, times.size(), vio.reinitializations(), o.out);
   rec.ground_truth = d.ground_truth;

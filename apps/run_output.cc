@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 
 #include <fmt/format.h>
 
+#include <mvio/core/error.h>
 #include <mvio/io/html_report.h>
 #include <mvio/io/output.h>
 
@@ -103,41 +105,63 @@ RunSummary finishRun(const RunRecord& run, eval::Alignment alignment, const std:
   }
   nlohmann::json& m = s.metrics;
   m["source"] = run.source;
-  m["keyframes"] = run.online.size();
+  m["states"] = run.online.size();
   m["data_duration_s"] = run.data_duration_s;
   m["wall_s"] = run.wall_s;
   m["realtime_factor"] = run.data_duration_s / std::max(run.wall_s, 1e-9);
   m["frontend_ms_median"] = orNull(median(fe));
   m["backend_ms_median"] = orNull(median(be));
-  if (!run.ground_truth.empty()) {
+  // The trajectories first: they are the run's result whatever the evaluation says.
+  if (!out.empty()) {
+    writeTumTrajectory(out + "/trajectory.tum", run.online);
+    writeFullStateCsv(out + "/states.csv", run.online);
+    writeTumTrajectory(out + "/trajectory_smoothed.tum", run.smoothed);
+    writeFullStateCsv(out + "/states_smoothed.csv", run.smoothed);
+    if (!run.config_yaml.empty()) writeFileAtomically(out + "/config.yaml", run.config_yaml);
+  }
+  const Trajectory scored(run.online.begin() + static_cast<std::ptrdiff_t>(
+                                                   std::min(run.evaluated_from, run.online.size())),
+                          run.online.end());
+  if (!run.ground_truth.empty() && scored.size() >= 2) {
     eval::EvalOptions o;
     o.alignment = alignment;
-    s.online = eval::evaluate(run.online, run.ground_truth, o);
-    s.smoothed = eval::evaluate(run.smoothed, run.ground_truth, o);
-    m.update(eval::toJson(*s.online));
-    m["smoothed"] = eval::toJson(*s.smoothed);
-    s.nees = s.online->nees;
-    if (run.anchored_in_ground_truth_frame) {
-      o.alignment = eval::Alignment::kNone;
-      const eval::EvalResult raw = eval::evaluate(run.online, run.ground_truth, o);
-      s.nees = raw.nees;
-      if (raw.nees) {
-        m["nees"] = eval::toJson(raw)["nees"];
-        m["nees"]["alignment"] = "none (the estimate is anchored in the ground-truth frame)";
+    try {
+      s.online = eval::evaluate(scored, run.ground_truth, o);
+      m.update(eval::toJson(*s.online));
+      if (run.evaluated_from > 0) m["evaluated_from_state"] = run.evaluated_from;
+      s.nees = s.online->nees;
+      if (run.smoothed.size() >= 2) {
+        s.smoothed = eval::evaluate(run.smoothed, run.ground_truth, o);
+        m["smoothed"] = eval::toJson(*s.smoothed);
       }
+      if (run.anchored_in_ground_truth_frame) {
+        o.alignment = eval::Alignment::kNone;
+        const eval::EvalResult raw = eval::evaluate(scored, run.ground_truth, o);
+        s.nees = raw.nees;
+        if (raw.nees) {
+          m["nees"] = eval::toJson(raw)["nees"];
+          m["nees"]["alignment"] = "none (the estimate is anchored in the ground-truth frame)";
+        }
+      }
+    } catch (const InputError& e) {
+      // E.g. an estimate outside the ground truth's time span: say so, keep the trajectories.
+      s.online.reset();
+      s.smoothed.reset();
+      m["evaluation_error"] = e.what();
     }
   }
   m.update(run.extra);
   if (out.empty()) return s;
-  writeTumTrajectory(out + "/trajectory.tum", run.online);
-  writeFullStateCsv(out + "/states.csv", run.online);
-  writeTumTrajectory(out + "/trajectory_smoothed.tum", run.smoothed);
-  writeFullStateCsv(out + "/states_smoothed.csv", run.smoothed);
-  if (!run.config_yaml.empty()) writeFileAtomically(out + "/config.yaml", run.config_yaml);
   if (s.online) {
     writeFullStateCsv(out + "/groundtruth.csv", run.ground_truth);
     writeFileAtomically(out + "/metrics.json", m.dump(2) + "\n");
     writeFileAtomically(out + "/report.html", htmlReport(reportData(run, *s.online, s)));
+  } else {
+    // No scores for this run: leave no stale ones from an earlier run in the folder.
+    for (const char* f : {"/groundtruth.csv", "/metrics.json", "/report.html"}) {
+      std::error_code ec;
+      std::filesystem::remove(out + f, ec);
+    }
   }
   return s;
 }

@@ -22,9 +22,12 @@ struct FrameTiming {
 };
 
 struct RunRecord {
-  std::string title;        ///< e.g. "mvio run: built-in simulated sequence"
-  std::string source;       ///< dataset folder or "simulated"
-  Trajectory online;        ///< estimate at each keyframe, when it was made
+  std::string title;   ///< e.g. "mvio run: built-in simulated sequence"
+  std::string source;  ///< dataset folder or "simulated"
+  Trajectory online;   ///< estimate at each frame (or keyframe), when it was made
+  /// online[evaluated_from..] is scored: the states since the last re-initialisation (each
+  /// initialisation starts a world frame of its own, so one alignment cannot span two).
+  std::size_t evaluated_from = 0;
   Trajectory smoothed;      ///< final estimate of every keyframe
   Trajectory ground_truth;  ///< empty if there is none
   std::vector<FrameTiming> timing;

@@ -1,6 +1,7 @@
 #include <mvio/io/dataset.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include <fmt/format.h>
@@ -68,13 +69,13 @@ void finishCalibration(const std::string& path, const YAML::Node& node, CameraCa
         fmt::format("'{}' is not one of radial-tangential (radtan), equidistant", c->distortion));
   }
   const auto res = detail::requireNumbers(path, node, "resolution", 2);
-  c->width = static_cast<int>(res[0]);
-  c->height = static_cast<int>(res[1]);
-  if (c->width < 16 || c->height < 16 || res[0] != c->width || res[1] != c->height ||
-      c->width > 20000 || c->height > 20000) {
+  if (!(res[0] >= 16 && res[1] >= 16 && res[0] <= 20000 && res[1] <= 20000) ||
+      res[0] != std::floor(res[0]) || res[1] != std::floor(res[1])) {
     throw InputError(path, lineOf(node["resolution"]), "resolution",
                      fmt::format("{} x {} is not a plausible image size", res[0], res[1]));
   }
+  c->width = static_cast<int>(res[0]);
+  c->height = static_cast<int>(res[1]);
   const auto k = detail::requireNumbers(path, node, "intrinsics", 4);
   c->fx = k[0];
   c->fy = k[1];

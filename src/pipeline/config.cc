@@ -320,6 +320,12 @@ RunConfig loadRunConfig(const std::string& path, const RunConfig& base) {
       kit->second->read(path, entry.second);
     }
   }
+  if (c.pipeline.init_max_keyframes <= c.pipeline.init_keyframes) {
+    throw InputError(path, 0, "init.max_keyframes",
+                     fmt::format("{} must exceed init.keyframes ({}): the window must be able to "
+                                 "grow",
+                                 c.pipeline.init_max_keyframes, c.pipeline.init_keyframes));
+  }
   return c;
 }
 

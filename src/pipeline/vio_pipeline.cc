@@ -83,6 +83,12 @@ void VioPipeline::startEstimator(const std::vector<PendingKeyframe>& window,
   ep.prior_accel_bias_sigma = params_.init_accel_bias_sigma;
   estimator_ = std::make_unique<Estimator>(ep, window[0].t_ns, states[0], biases[0]);
   estimator_->observeFirst(window[0].obs);
+  // The sample at or before t0 is held from t0 on (as the alignment integrated it).
+  {
+    const auto it = std::upper_bound(imu_.begin(), imu_.end(), window[0].t_ns,
+                                     [](Timestamp t, const ImuSample& x) { return t < x.t_ns; });
+    if (it != imu_.begin()) estimator_->addImu(*std::prev(it));
+  }
   fed_until_ = window[0].t_ns;
   last_estimate_ = estimator_->first();
   for (std::size_t k = 1; k < window.size(); ++k) {
@@ -119,9 +125,15 @@ bool VioPipeline::tryInitialize(Timestamp t_ns, FrameOutput* out) {
     std::string why;
     if (const auto s = staticInitialize(upto, params_.estimator.imu, params_.static_init, &why)) {
       // At rest: the state at the frame is the state at the last IMU sample.
-      startEstimator({current}, {s->x}, {s->bias}, out);
-      out->event = "initialised: " + s->report;
-      done = true;
+      try {
+        startEstimator({current}, {s->x}, {s->bias}, out);
+        out->event = "initialised: " + s->report;
+        done = true;
+      } catch (const InputError& e) {
+        estimator_.reset();
+        out->keyframe = false;
+        out->event = std::string("not initialised yet: ") + e.what();
+      }
     }
   }
   if (!done && static_cast<int>(window_.size()) >= params_.init_keyframes) {
@@ -149,17 +161,30 @@ bool VioPipeline::tryInitialize(Timestamp t_ns, FrameOutput* out) {
             angle, dv);
       }
       if (agrees || params_.init_agreement_deg <= 0.0) {
-        startEstimator(window_, r.states, r.biases, out);
-        out->event = "initialised: " + r.why;
-        done = true;
+        try {
+          startEstimator(window_, r.states, r.biases, out);
+          out->event = "initialised: " + r.why;
+          done = true;
+        } catch (const InputError& e) {
+          estimator_.reset();
+          out->keyframe = false;
+          out->event =
+              std::string("not initialised yet: the estimator refused the window: ") + e.what();
+          window_.erase(window_.begin());
+          prev_alignment_.reset();
+        }
       } else {
         prev_alignment_ = PrevAlignment{window_.front().t_ns, down, v0};
         out->event =
             "not initialised yet: " +
             (disagreement.empty() ? std::string("first alignment, to be confirmed") : disagreement);
         if (static_cast<int>(window_.size()) >= params_.init_max_keyframes) {
+          // Slide, keeping this attempt's view of the new first keyframe to compare with.
+          const Mat3 R1t = r.states[1].rotation().matrix().transpose();
+          prev_alignment_ =
+              PrevAlignment{window_[1].t_ns, R1t * params_.estimator.imu.gravity_w.normalized(),
+                            R1t * r.states[1].velocity()};
           window_.erase(window_.begin());
-          prev_alignment_.reset();
         }
       }
     } else {
@@ -287,7 +312,8 @@ FrameOutput VioPipeline::addFrame(Timestamp t_ns, const GrayImage& image) {
     out.v_w = x.velocity();
     out.bias = last_estimate_.bias;
   }
-  if (!out.T_w_b.translation().allFinite() || !out.v_w.allFinite()) {
+  if (!out.T_w_b.translation().allFinite() || !out.v_w.allFinite() ||
+      !out.T_w_b.rotation().matrix().allFinite() || !out.bias.vector().allFinite()) {
     reset("the estimate became non-finite", &out);
     out.initialized = false;
     return out;

@@ -79,7 +79,7 @@ TEST(CliRunOut, WritesTrajectoriesMetricsAndAReportThatLoads) {
 
   // The written trajectory holds every keyframe with its covariance.
   const Trajectory states = readFullStateCsv((out / "states.csv").string());
-  EXPECT_EQ(states.size(), m["keyframes"].get<std::size_t>());
+  EXPECT_EQ(states.size(), m["states"].get<std::size_t>());
   ASSERT_TRUE(states.front().pose_covariance.has_value());
 
   // mvio eval on the written files reproduces the metrics.
@@ -107,6 +107,37 @@ TEST(CliRunOut, WritesTrajectoriesMetricsAndAReportThatLoads) {
   EXPECT_NE(dom.out.find("data-errors=\"0\""), std::string::npos) << dom.out.substr(0, 400);
   // Top view, height, position error, rotation error, timing.
   EXPECT_NE(dom.out.find("data-plots=\"5\""), std::string::npos) << dom.out.substr(0, 400);
+}
+
+TEST(CliRunDataset, ImagesThatDoNotMatchTheCalibrationAreNamed) {
+  testing::TempDir dir;
+  const fs::path root = dir.path() / "ds";
+  fs::copy(std::string(MVIO_FIXTURES_DIR) + "/euroc_mini", root, fs::copy_options::recursive);
+  for (const auto& e : fs::recursive_directory_iterator(root)) {
+    fs::permissions(e.path(), fs::perms::owner_write, fs::perm_options::add);
+  }
+  const fs::path yaml = root / "mav0/cam0/sensor.yaml";
+  std::string text = slurp(yaml);
+  text.replace(text.find("resolution: [752, 480]"), 22, "resolution: [640, 480]");
+  std::ofstream(yaml, std::ios::trunc) << text;
+  const auto r = runCli(fmt::format("run '{}' --quiet", root.string()));
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_NE(r.out.find(".png"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("the image is 752x480"), std::string::npos) << r.out;
+}
+
+TEST(CliRunDataset, TooShortARecordingSaysItDidNotInitialise) {
+  const auto r = runCli(fmt::format("run '{}/euroc_mini' --quiet", MVIO_FIXTURES_DIR));
+  EXPECT_EQ(r.status, 3) << r.out;
+  EXPECT_NE(r.out.find("not initialised"), std::string::npos) << r.out;
+}
+
+TEST(CliRunConfig, AnInitialisationWindowThatCannotGrowIsRefused) {
+  testing::TempDir dir;
+  const std::string cfg = dir.write("c.yaml", "init:\n  keyframes: 10\n  max_keyframes: 10\n");
+  const auto r = runCli(fmt::format("run --config '{}' --print-config", cfg));
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_NE(r.out.find("init.max_keyframes"), std::string::npos) << r.out;
 }
 
 }  // namespace

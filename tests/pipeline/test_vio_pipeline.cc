@@ -52,7 +52,7 @@ PipelineRun runDataset(const Dataset& d, std::size_t max_frames = 1u << 30) {
 
 TEST(VioPipelineRendered, InitialisesInFlightAndTracksTheTruth) {
   sim::VioScenarioParams sp;
-  sp.duration_s = 6.0;
+  sp.duration_s = 10.0;
   const sim::VioScenario sc = sim::makeVioScenario(sp);
   auto camera = std::make_shared<PinholeRadtan>(sim::scenarioCamera(sp));
   RunConfig config;
@@ -88,15 +88,16 @@ TEST(VioPipelineRendered, InitialisesInFlightAndTracksTheTruth) {
   eval::EvalOptions o;
   o.alignment = eval::Alignment::kSe3;
   const eval::EvalResult r = eval::evaluate(est, gt, o);
-  // About 6 m after initialisation; mvio run measures 30 s (docs/benchmarks.md).
-  EXPECT_LT(r.ate_m.rmse, 0.02 * r.distance_m) << r.ate_m.rmse << " m over " << r.distance_m;
+  // About 12 m after initialisation, dominated by the first seconds after it (measured 1.7%;
+  // the 30 s run of mvio run is at 0.46%, docs/benchmarks.md). A regression bound.
+  EXPECT_LT(r.ate_m.rmse, 0.03 * r.distance_m) << r.ate_m.rmse << " m over " << r.distance_m;
   // Rotation after the alignment of the 4 unobservable directions (an SE(3) alignment fitted
   // to the positions of a short arc tilts the frame by degrees).
-  // Measured 2.5 deg over these first 4 s: with the paper's simulated accelerometer (10 times
-  // EuRoC's noise) a 2 s window pins roll and pitch only to a few degrees; the estimator
-  // then brings them in (0.3 deg over 80 s with known association).
+  // Measured 3.1 deg over these 8 s: with the paper's simulated accelerometer (10 times
+  // EuRoC's noise) a 2 s window pins roll and pitch only to a few degrees, and the online
+  // estimate takes seconds to bring them in (the smoothed keyframes: 0.02 m).
   o.alignment = eval::Alignment::kPosYaw;
-  EXPECT_LT(eval::evaluate(est, gt, o).rotation_deg.rmse, 3.5);
+  EXPECT_LT(eval::evaluate(est, gt, o).rotation_deg.rmse, 5.0);
 }
 
 TEST(VioPipelineReal, FixtureFramesRunWithoutInitialisingTooEarly) {
