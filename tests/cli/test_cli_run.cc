@@ -100,9 +100,9 @@ TEST(CliRunOut, WritesTrajectoriesMetricsAndAReportThatLoads) {
                     "checked in a browser";
   }
   const auto dom = testing::runShell(
-      fmt::format("timeout 120 /usr/bin/chromium --headless --no-sandbox --disable-gpu --dump-dom "
-                  "'file://{}' 2>/dev/null",
-                  (out / "report.html").string()));
+      fmt::format("timeout 120 /usr/bin/chromium --headless --no-sandbox --disable-gpu "
+                  "--user-data-dir='{}' --dump-dom 'file://{}' 2>/dev/null",
+                  (dir.path() / "chromium-profile").string(), (out / "report.html").string()));
   ASSERT_EQ(dom.status, 0) << dom.out;
   EXPECT_NE(dom.out.find("data-errors=\"0\""), std::string::npos) << dom.out.substr(0, 400);
   // Top view, height, position error, rotation error, timing.
