@@ -38,6 +38,22 @@ struct RunOptions {
   bool known_association = false;
 };
 
+/// The simulated truth (pose, velocity, bias) at every IMU sample.
+Trajectory scenarioGroundTruth(const sim::VioScenario& sc) {
+  Trajectory gt;
+  for (std::size_t k = 0; k < sc.imu.samples.size(); ++k) {
+    TrajectoryState g;
+    g.t_ns = sc.imu.samples[k].t_ns;
+    const NavState x = sc.truth(g.t_ns);
+    g.T_w_b = x.pose();
+    g.has_velocity_bias = true;
+    g.v_w = x.velocity();
+    g.bias = sc.imu.true_bias[k];
+    gt.push_back(g);
+  }
+  return gt;
+}
+
 TrajectoryState toState(const KeyframeEstimate& e) {
   TrajectoryState s;
   s.t_ns = e.t_ns;
@@ -106,16 +122,7 @@ int runSimulatedVio(const RunOptions& o) {
                            sp.num_landmarks);
   for (const auto& e : r.online) rec.online.push_back(toState(e));
   for (const auto& e : r.smoothed) rec.smoothed.push_back(toState(e));
-  for (std::size_t k = 0; k < sc.imu.samples.size(); ++k) {
-    TrajectoryState g;
-    g.t_ns = sc.imu.samples[k].t_ns;
-    const NavState x = sc.truth(g.t_ns);
-    g.T_w_b = x.pose();
-    g.has_velocity_bias = true;
-    g.v_w = x.velocity();
-    g.bias = sc.imu.true_bias[k];
-    rec.ground_truth.push_back(g);
-  }
+  rec.ground_truth = scenarioGroundTruth(sc);
   for (const auto& e : r.online) rec.timing.push_back({e.t_ns, std::nullopt, e.update_ms});
   rec.timing.front().backend_ms.reset();  // the first keyframe is the prior, not an update
   rec.data_duration_s = sp.duration_s;
@@ -374,16 +381,7 @@ int runRendered(const RunOptions& o) {
         }
       },
       /*count_image_time=*/false);
-  for (std::size_t k = 0; k < sc.imu.samples.size(); ++k) {
-    TrajectoryState g;
-    g.t_ns = sc.imu.samples[k].t_ns;
-    const NavState x = sc.truth(g.t_ns);
-    g.T_w_b = x.pose();
-    g.has_velocity_bias = true;
-    g.v_w = x.velocity();
-    g.bias = sc.imu.true_bias[k];
-    rec.ground_truth.push_back(g);
-  }
+  rec.ground_truth = scenarioGroundTruth(sc);
   if (!track_err.empty()) {
     std::sort(track_err.begin(), track_err.end());
     const double med = track_err[track_err.size() / 2];

@@ -681,7 +681,10 @@ static bool eliminate(const EliminationInput& in, Isam2::Elimination* out, std::
       return false;
     }
     // Rows of [U, U^-T H_fs] and U^-T g_f, split per frontal variable.
-    const MatX S_all = llt.matrixL().solve(H.topRightCorner(df, rest));
+    // (An empty right-hand side is skipped: Eigen's triangular solve would bind a reference
+    // to its null data.)
+    const MatX S_all =
+        rest > 0 ? MatX(llt.matrixL().solve(H.topRightCorner(df, rest))) : MatX(df, 0);
     const VecX d_all = llt.matrixL().solve(g.head(df));
     if (!S_all.allFinite() || !d_all.allFinite()) {
       *why = fmt::format("elimination of variable {} is not finite", keyToString(v));
