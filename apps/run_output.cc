@@ -13,11 +13,10 @@
 namespace mvio::app {
 namespace {
 
+/// The median (eval's statistics), none for no values.
 std::optional<double> median(std::vector<double> v) {
   if (v.empty()) return std::nullopt;
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
+  return eval::computeStats(std::move(v)).median;
 }
 
 nlohmann::json orNull(const std::optional<double>& v) {

@@ -47,14 +47,21 @@ std::vector<VisualObservation> VioPipeline::observations(const frontend::FrameRe
   return obs;
 }
 
-bool VioPipeline::isKeyframe(const frontend::FrameResult& f) const {
+void VioPipeline::feedImu(Timestamp until) {
+  auto it = std::upper_bound(imu_.begin(), imu_.end(), fed_until_,
+                             [](Timestamp t, const ImuSample& x) { return t < x.t_ns; });
+  for (; it != imu_.end() && it->t_ns <= until; ++it) estimator_->addImu(*it);
+  fed_until_ = until;
+}
+
+bool VioPipeline::isKeyframe(const frontend::FrameResult& f,
+                             const PreintegratedImu& since_kf) const {
   const double dt = nsToSeconds(f.t_ns - last_keyframe_.t_ns);
   if (dt < params_.keyframe_min_interval_s) return false;
   if (dt >= params_.keyframe_max_interval_s) return true;
   std::unordered_map<std::uint64_t, Vec2> at_kf;
   for (const auto& ft : last_keyframe_.features) at_kf.emplace(ft.track, ft.uv);
-  const PreintegratedImu pim = integrate(last_keyframe_.t_ns, f.t_ns, last_estimate_.bias);
-  const SO3 R_kf_cur = frontend::cameraRotationFromBody(SO3::projected(pim.deltaR()),
+  const SO3 R_kf_cur = frontend::cameraRotationFromBody(SO3::projected(since_kf.deltaR()),
                                                         params_.estimator.T_b_c.rotation());
   std::vector<double> parallax;
   for (const auto& ft : f.features) {
@@ -92,10 +99,7 @@ void VioPipeline::startEstimator(const std::vector<PendingKeyframe>& window,
   fed_until_ = window[0].t_ns;
   last_estimate_ = estimator_->first();
   for (std::size_t k = 1; k < window.size(); ++k) {
-    for (const ImuSample& s : imu_) {
-      if (s.t_ns > fed_until_ && s.t_ns <= window[k].t_ns) estimator_->addImu(s);
-    }
-    fed_until_ = window[k].t_ns;
+    feedImu(window[k].t_ns);
     last_estimate_ =
         estimator_->addKeyframe(window[k].t_ns, window[k].obs, std::pair{states[k], biases[k]});
   }
@@ -236,6 +240,7 @@ FrameOutput VioPipeline::addFrame(Timestamp t_ns, const GrayImage& image) {
     }
   }
   const frontend::FrameResult f = tracker_.track(t_ns, image, R_prev_cur);
+  std::optional<PreintegratedImu> since_kf;  // last keyframe to this frame, once initialised
   last_frame_ = t_ns;
   out.frontend_ms = f.ms;
   out.features = static_cast<int>(f.features.size());
@@ -278,12 +283,10 @@ FrameOutput VioPipeline::addFrame(Timestamp t_ns, const GrayImage& image) {
     } else {
       return out;
     }
-  } else if (isKeyframe(f)) {
+  } else if (since_kf = integrate(last_estimate_.t_ns, t_ns, last_estimate_.bias);
+             isKeyframe(f, *since_kf)) {
     const auto start = std::chrono::steady_clock::now();
-    for (const ImuSample& s : imu_) {
-      if (s.t_ns > fed_until_ && s.t_ns <= t_ns) estimator_->addImu(s);
-    }
-    fed_until_ = t_ns;
+    feedImu(t_ns);
     try {
       last_estimate_ = estimator_->addKeyframe(t_ns, observations(f));
       last_keyframe_ = {t_ns, observations(f), f.features};
@@ -303,7 +306,8 @@ FrameOutput VioPipeline::addFrame(Timestamp t_ns, const GrayImage& image) {
     out.bias = last_estimate_.bias;
     out.pose_covariance = last_estimate_.pose_covariance;
   } else {
-    const PreintegratedImu pim = integrate(last_estimate_.t_ns, t_ns, last_estimate_.bias);
+    // Not a keyframe: since_kf holds the IMU from the last keyframe to this frame.
+    const PreintegratedImu& pim = *since_kf;
     const NavState x =
         pim.numSamples() > 0
             ? pim.predict(NavState(last_estimate_.T_w_b, last_estimate_.v_w), last_estimate_.bias)

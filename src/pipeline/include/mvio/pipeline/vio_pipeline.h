@@ -91,7 +91,10 @@ class VioPipeline {
     std::vector<VisualObservation> obs;
     std::vector<frontend::Feature> features;
   };
-  bool isKeyframe(const frontend::FrameResult& f) const;
+  /// `since_kf`: the IMU preintegrated from the last keyframe to this frame.
+  bool isKeyframe(const frontend::FrameResult& f, const PreintegratedImu& since_kf) const;
+  /// Gives the estimator the IMU samples after fed_until_ up to `until`.
+  void feedImu(Timestamp until);
   bool tryInitialize(Timestamp t_ns, FrameOutput* out);
   void startEstimator(const std::vector<PendingKeyframe>& window,
                       const std::vector<NavState>& states, const std::vector<ImuBias>& biases,
