@@ -2,6 +2,13 @@
 // sequence (the paper's scenario, Knowl 10: a 3D circle of about 120 m, IMU at 200 Hz with
 // the paper's noise and bias walks, a 752x480 camera at 20 Hz with 1-pixel noise, known data
 // association) and scores it against the simulated truth.
+//
+// SIGINT and SIGTERM stop a run cleanly: the processing loops stop before the next frame, the
+// outputs are written for what was processed (metrics.json says "interrupted": true), and the
+// exit code is 128 + the signal (130, 143), as a shell reports a process killed by it.
+#include <signal.h>
+
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <functional>
@@ -24,6 +31,80 @@
 
 namespace mvio::app {
 namespace {
+
+// ---- Stopping on SIGINT / SIGTERM.
+// The handler only stores into lock-free atomics (async-signal-safe); the processing loops read
+// g_stop before each frame (or keyframe). It stays installed until the outputs are written, so
+// a second Ctrl-C while they are written is noted and otherwise ignored: it cannot leave a set
+// of files from two different moments. (Each file is written to a temporary name and renamed,
+// so even SIGKILL leaves no partial file.)
+std::atomic<bool> g_stop{false};
+std::atomic<int> g_stop_signal{0};  ///< the first signal received, 0 for none
+bool g_said_interrupted = false;    ///< sayInterrupted() ran (not touched by the handler)
+static_assert(std::atomic<bool>::is_always_lock_free && std::atomic<int>::is_always_lock_free,
+              "the signal handler may only touch lock-free atomics");
+
+void onStopSignal(int sig) {
+  int none = 0;
+  g_stop_signal.compare_exchange_strong(none, sig);
+  g_stop.store(true);
+}
+
+/// Handles SIGINT and SIGTERM with onStopSignal for its lifetime (the run command's), then
+/// restores the previous handlers. A signal that was ignored when mvio started (e.g. SIGINT of
+/// a background job of a non-interactive shell) stays ignored.
+class StopOnSignals {
+ public:
+  StopOnSignals() {
+    g_stop = false;
+    g_stop_signal = 0;
+    g_said_interrupted = false;
+    struct sigaction sa {};
+    sa.sa_handler = onStopSignal;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESTART;  // file reads and writes in progress carry on: the loops poll
+    install(SIGINT, sa, &old_int_);
+    install(SIGTERM, sa, &old_term_);
+  }
+  ~StopOnSignals() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  StopOnSignals(const StopOnSignals&) = delete;
+  StopOnSignals& operator=(const StopOnSignals&) = delete;
+
+ private:
+  static void install(int sig, const struct sigaction& sa, struct sigaction* old) {
+    sigaction(sig, nullptr, old);
+    if (old->sa_handler != SIG_IGN) sigaction(sig, &sa, nullptr);
+  }
+  struct sigaction old_int_ {};
+  struct sigaction old_term_ {};
+};
+
+const char* signalName(int sig) {
+  switch (sig) {
+    case SIGINT:
+      return "SIGINT";
+    case SIGTERM:
+      return "SIGTERM";
+    default:
+      return "a signal";
+  }
+}
+
+/// Says on stderr where an interrupted run stopped and what its outputs hold. `t_s`: seconds of
+/// data processed; `count` frames (or keyframes, `unit`); `wrote`: the outputs were written.
+void sayInterrupted(double t_s, std::size_t count, const char* unit, const std::string& out,
+                    bool wrote) {
+  const std::string what =
+      !wrote ? "the estimator had not initialised, so there is no trajectory to write"
+             : (out.empty() ? "the summary covers what was processed"
+                            : fmt::format("the outputs in {} cover what was processed", out));
+  g_said_interrupted = true;
+  fmt::print(stderr, "mvio run: interrupted by {} at t = {:.1f} s after {} {}; {}\n",
+             signalName(g_stop_signal.load()), t_s, count, unit, what);
+}
 
 struct RunOptions {
   std::string dataset;
@@ -98,14 +179,16 @@ int runSimulatedVio(const RunOptions& o) {
       "camera {:.0f} Hz, keyframes every {} frames, seed {})\n",
       sp.duration_s, sc.distanceTravelled(), sp.num_landmarks, sp.imu_rate_hz, sp.camera_rate_hz,
       config.keyframe_every_frames, sp.seed);
+  std::fflush(stdout);  // a log or a supervising process sees at once that the run started
   if (!o.quiet) {
     fmt::print("{:>8} {:>12} {:>13} {:>9} {:>12} {:>9}\n", "t [s]", "pos err [m]", "rot err [deg]",
                "NEES (6)", "backend [ms]", "factors");
   }
   int shown = 0;
   ProgressBar bar("mvio run", sp.duration_s, "s");
-  const SimRunResult r =
-      runSimulatedSequence(sc, ep, config.keyframe_every_frames, [&](const KeyframeEstimate& e) {
+  const SimRunResult r = runSimulatedSequence(
+      sc, ep, config.keyframe_every_frames,
+      [&](const KeyframeEstimate& e) {
         bar.update(nsToSeconds(e.t_ns));
         if (o.quiet || ++shown % 10 != 0) return;
         const KeyframeError err = scoreKeyframe(e, sc);
@@ -113,7 +196,8 @@ int runSimulatedVio(const RunOptions& o) {
         fmt::print("{:8.1f} {:12.3f} {:13.3f} {:9.2f} {:12.2f} {:9d}\n", nsToSeconds(e.t_ns),
                    err.position_m, err.rotation_deg, err.nees, e.update_ms, e.vision_factors);
         std::fflush(stdout);
-      });
+      },
+      /*sample_prior=*/true, &g_stop);
   bar.finish();
 
   RunRecord rec;
@@ -125,7 +209,11 @@ int runSimulatedVio(const RunOptions& o) {
   rec.ground_truth = scenarioGroundTruth(sc);
   for (const auto& e : r.online) rec.timing.push_back({e.t_ns, std::nullopt, e.update_ms});
   rec.timing.front().backend_ms.reset();  // the first keyframe is the prior, not an update
-  rec.data_duration_s = sp.duration_s;
+  rec.start_ns = sc.frames.front().t_ns;
+  rec.processed_until_ns = r.online.back().t_ns;
+  rec.interrupted = r.stopped;
+  rec.data_duration_s =
+      r.stopped ? nsToSeconds(rec.processed_until_ns - rec.start_ns) : sp.duration_s;
   rec.wall_s = r.wall_s;
   rec.config_yaml = formatRunConfig(config);
   rec.anchored_in_ground_truth_frame = true;
@@ -140,7 +228,9 @@ int runSimulatedVio(const RunOptions& o) {
                              {"note", "against the simulated truth without alignment"}};
   const RunSummary s = finishRun(rec, alignment, o.out);
 
-  fmt::print("\n{} keyframes over {:.1f} m\n", r.online.size(), r.distance_m);
+  // An interrupted run covers part of the scenario's distance: the evaluation's says how much.
+  fmt::print("\n{} keyframes over {:.1f} m\n", r.online.size(),
+             r.stopped && s.online ? s.online->distance_m : r.distance_m);
   fmt::print("online position RMSE   {:.3f} m, rotation RMSE {:.3f} deg (no alignment)\n",
              r.online_position_rmse_m, r.online_rotation_rmse_deg);
   fmt::print("smoothed position RMSE {:.3f} m, rotation RMSE {:.3f} deg (no alignment)\n",
@@ -155,13 +245,17 @@ int runSimulatedVio(const RunOptions& o) {
       "back-end per keyframe: median {:.2f} ms, 99th percentile {:.2f} ms; median over the "
       "first / last quarter {:.2f} / {:.2f} ms\n",
       r.backend_ms_median, r.backend_ms_p99, r.backend_ms_first_quarter, r.backend_ms_last_quarter);
-  fmt::print("whole run {:.2f} s for {:.0f} s of data ({:.0f}x real time)\n", r.wall_s,
-             sp.duration_s, sp.duration_s / std::max(r.wall_s, 1e-9));
+  fmt::print("whole run {:.2f} s for {:.1f} s of data ({:.0f}x real time)\n", r.wall_s,
+             rec.data_duration_s, rec.data_duration_s / std::max(r.wall_s, 1e-9));
   if (!o.out.empty()) {
     fmt::print(
         "wrote {}: trajectory.tum, states.csv, trajectory_smoothed.tum, states_smoothed.csv, "
-        "groundtruth.csv, config.yaml, metrics.json, report.html\n",
-        o.out);
+        "{}config.yaml\n",
+        o.out, s.online ? "groundtruth.csv, metrics.json, report.html, " : "");
+  }
+  std::fflush(stdout);  // before the message on stderr, so that a terminal shows it last
+  if (r.stopped) {
+    sayInterrupted(rec.data_duration_s, r.online.size(), "keyframes", o.out, /*wrote=*/true);
   }
   return 0;
 }
@@ -175,7 +269,8 @@ eval::Alignment parseAlign(const std::string& a) {
 }
 
 /// Feeds the IMU and the frames to the pipeline and records the run: the state of every frame
-/// after initialisation, the timing of every frame, the smoothed keyframes.
+/// after initialisation, the timing of every frame, the smoothed keyframes. Stops before the
+/// next frame once g_stop is set (rec->interrupted), and then records the frames processed.
 void processFrames(VioPipeline& vio, const std::vector<ImuSample>& imu,
                    const std::vector<Timestamp>& times,
                    const std::function<GrayImage(std::size_t)>& image, bool quiet, RunRecord* rec,
@@ -184,10 +279,10 @@ void processFrames(VioPipeline& vio, const std::vector<ImuSample>& imu,
   const auto start = std::chrono::steady_clock::now();
   double image_s = 0.0;  // producing the images (reading files, or rendering)
   int reinits = 0;
-  const double span = nsToSeconds(times.back() - times.front());
-  ProgressBar bar("mvio run", span, "s");
+  ProgressBar bar("mvio run", nsToSeconds(times.back() - times.front()), "s");
   std::size_t k = 0;
-  for (std::size_t i = 0; i < times.size(); ++i) {
+  std::size_t i = 0;  // after the loop: the number of frames processed
+  for (; i < times.size() && !g_stop.load(); ++i) {
     while (k < imu.size() && imu[k].t_ns <= times[i]) vio.addImu(imu[k++]);
     const auto t_image = std::chrono::steady_clock::now();
     const GrayImage img = image(i);
@@ -201,6 +296,7 @@ void processFrames(VioPipeline& vio, const std::vector<ImuSample>& imu,
         (!quiet || f.event.rfind("initialised", 0) == 0 || f.event.rfind("re-init", 0) == 0)) {
       bar.finish();
       fmt::print("{:.3f} s: {}\n", nsToSeconds(times[i] - times.front()), f.event);
+      std::fflush(stdout);  // e.g. "initialised" reaches a log at once
     }
     if (on_frame) on_frame(f);
     if (vio.reinitializations() != reinits) {
@@ -217,27 +313,36 @@ void processFrames(VioPipeline& vio, const std::vector<ImuSample>& imu,
     rec->online.push_back(s);
   }
   bar.finish();
+  const std::size_t frames = i;
+  rec->interrupted = frames < times.size();
+  rec->start_ns = times.front();
+  rec->processed_until_ns = frames > 0 ? times[frames - 1] : times.front();
   rec->wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   rec->extra["image_source_s"] = image_s;
   if (!count_image_time) {
     rec->wall_s -= image_s;
     rec->extra["wall_s_note"] = "without the time spent rendering the images";
   }
-  rec->data_duration_s = span;
+  rec->data_duration_s = nsToSeconds(rec->processed_until_ns - rec->start_ns);
   for (const auto& e : vio.keyframes()) rec->smoothed.push_back(toState(e));
   rec->extra["reinitializations"] = vio.reinitializations();
-  rec->extra["frames"] = times.size();
+  rec->extra["frames"] = frames;
+  if (rec->interrupted) rec->extra["frames_in_sequence"] = times.size();
   rec->extra["frames_initialized"] = rec->online.size();
   if (!rec->online.empty()) {
     rec->extra["initialized_after_s"] = nsToSeconds(rec->online.front().t_ns - times.front());
   }
 }
 
-/// The summary of a run on images; 3 if it never initialised.
+/// The summary of a run on images (and, for an interrupted one, the message on stderr); 3 if
+/// it never initialised.
 int printImageRunSummary(const RunRecord& rec, const RunSummary& s, eval::Alignment alignment,
-                         std::size_t frames, int reinits, const std::string& out) {
+                         int reinits, const std::string& out) {
+  const std::size_t frames = rec.extra.at("frames").get<std::size_t>();
   if (rec.online.size() < 2) {
     fmt::print("not initialised: no trajectory\n");
+    std::fflush(stdout);
+    if (rec.interrupted) sayInterrupted(rec.data_duration_s, frames, "frames", out, false);
     return 3;
   }
   fmt::print(
@@ -260,6 +365,8 @@ int printImageRunSummary(const RunRecord& rec, const RunSummary& s, eval::Alignm
              rec.data_duration_s, rec.data_duration_s / std::max(rec.wall_s, 1e-9),
              rec.extra.contains("wall_s_note") ? " without rendering the images" : "");
   if (!out.empty()) fmt::print("wrote {}\n", out);
+  std::fflush(stdout);  // before the message on stderr, so that a terminal shows it last
+  if (rec.interrupted) sayInterrupted(rec.data_duration_s, frames, "frames", out, true);
   return 0;
 }
 
@@ -289,6 +396,7 @@ int runDataset(const RunOptions& o) {
              o.dataset, d.format, d.imu.size(), d.images.size(), d.camera->width, d.camera->height,
              camera->name(), d.durationSeconds(),
              d.ground_truth.empty() ? ", no ground truth" : ", with ground truth");
+  std::fflush(stdout);
   for (const ImuGap& g : d.imu_gaps) {
     fmt::print("warning: {}:{}: IMU gap of {:.3f} s bridged\n", d.imu_path, g.line, g.seconds());
   }
@@ -312,11 +420,11 @@ int runDataset(const RunOptions& o) {
       },
       o.quiet, &rec);
   if (rec.online.size() < 2)
-    return printImageRunSummary(rec, {}, alignment, times.size(), vio.reinitializations(), o.out);
+    return printImageRunSummary(rec, {}, alignment, vio.reinitializations(), o.out);
   rec.ground_truth = d.ground_truth;
   rec.config_yaml = formatRunConfig(config);
   const RunSummary s = finishRun(rec, alignment, o.out);
-  return printImageRunSummary(rec, s, alignment, times.size(), vio.reinitializations(), o.out);
+  return printImageRunSummary(rec, s, alignment, vio.reinitializations(), o.out);
 }
 
 /// The rendered synthetic sequence: the paper's scenario seen by a camera in a textured
@@ -344,6 +452,7 @@ int runRendered(const RunOptions& o) {
       "mvio run: rendered synthetic sequence ({:.0f} s, {:.1f} m, 752x480 at {:.0f} Hz rendered "
       "in a textured room, IMU {:.0f} Hz with the paper's noise, seed {})\n",
       sp.duration_s, sc.distanceTravelled(), sp.camera_rate_hz, sp.imu_rate_hz, sp.seed);
+  std::fflush(stdout);
   VioPipeline vio(pp, camera);
   RunRecord rec;
   rec.title = "mvio run: rendered synthetic sequence";
@@ -394,10 +503,10 @@ int runRendered(const RunOptions& o) {
         med, p95, track_err.size());
   }
   if (rec.online.size() < 2)
-    return printImageRunSummary(rec, {}, alignment, times.size(), vio.reinitializations(), o.out);
+    return printImageRunSummary(rec, {}, alignment, vio.reinitializations(), o.out);
   rec.config_yaml = formatRunConfig(config);
   const RunSummary s = finishRun(rec, alignment, o.out);
-  return printImageRunSummary(rec, s, alignment, times.size(), vio.reinitializations(), o.out);
+  return printImageRunSummary(rec, s, alignment, vio.reinitializations(), o.out);
 }
 
 }  // namespace
@@ -434,12 +543,24 @@ void addRunCommand(CLI::App& app, int* exit_code) {
                   "EuRoC / ASL or TUM-VI folder (mav0/imu0, cam0, ...); without it the built-in "
                   "simulated sequence");
   cmd->callback([o, exit_code] {
+    const StopOnSignals stop_on_signals;
     if (!o->dataset.empty()) {
       *exit_code = runDataset(*o);
     } else if (o->known_association) {
       *exit_code = runSimulatedVio(*o);
     } else {
       *exit_code = runRendered(*o);
+    }
+    // Whether the signal cut the run short (the run said so) or came while the outputs were
+    // written (they were finished), the exit code tells the caller that it arrived.
+    if (const int sig = g_stop_signal.load()) {
+      if (!g_said_interrupted) {
+        fmt::print(stderr,
+                   "mvio run: {} arrived after the last frame; the run and its outputs are "
+                   "complete\n",
+                   signalName(sig));
+      }
+      *exit_code = 128 + sig;
     }
   });
 }

@@ -23,7 +23,20 @@ nlohmann::json orNull(const std::optional<double>& v) {
   return v ? nlohmann::json(*v) : nlohmann::json(nullptr);
 }
 
-ReportData reportData(const RunRecord& run, const eval::EvalResult& ev, const RunSummary& s) {
+/// The ground truth a run is scored against: all of it, or for an interrupted run the part up
+/// to the last frame processed and the next sample (interpolation needs one on each side).
+Trajectory groundTruthOfProcessedPart(const RunRecord& run) {
+  if (!run.interrupted) return run.ground_truth;
+  Trajectory gt;
+  for (const auto& g : run.ground_truth) {
+    gt.push_back(g);
+    if (g.t_ns >= run.processed_until_ns) break;
+  }
+  return gt;
+}
+
+ReportData reportData(const RunRecord& run, const Trajectory& ground_truth,
+                      const eval::EvalResult& ev, const RunSummary& s) {
   ReportData d;
   d.title = run.title;
   const double t0 = nsToSeconds(run.online.front().t_ns);
@@ -31,6 +44,11 @@ ReportData reportData(const RunRecord& run, const eval::EvalResult& ev, const Ru
     d.summary.emplace_back(k, v);
   };
   add("source", run.source);
+  if (run.interrupted) {
+    add("interrupted", fmt::format("by a signal after {:.1f} s of data: everything on this page "
+                                   "covers that part",
+                                   nsToSeconds(run.processed_until_ns - run.start_ns)));
+  }
   add("alignment", std::string(eval::alignmentName(ev.alignment)));
   add("ATE RMSE (online)",
       fmt::format("{:.4f} m over {:.1f} m ({:.2f}%)", ev.ate_m.rmse, ev.distance_m,
@@ -69,7 +87,7 @@ ReportData reportData(const RunRecord& run, const eval::EvalResult& ev, const Ru
     d.estimate.z.push_back(x.T_w_b.translation().z());
   }
   d.ground_truth.name = "ground truth";
-  for (const auto& g : run.ground_truth) {
+  for (const auto& g : ground_truth) {
     const Vec3 p = ev.transform.applyInverse(g.T_w_b).translation();
     d.ground_truth.t_s.push_back(nsToSeconds(g.t_ns) - t0);
     d.ground_truth.x.push_back(p.x());
@@ -110,6 +128,10 @@ RunSummary finishRun(const RunRecord& run, eval::Alignment alignment, const std:
   m["realtime_factor"] = run.data_duration_s / std::max(run.wall_s, 1e-9);
   m["frontend_ms_median"] = orNull(median(fe));
   m["backend_ms_median"] = orNull(median(be));
+  m["interrupted"] = run.interrupted;
+  // Seconds since the first frame; divided (not multiplied by 1e-9) so that 30 s reads 30.
+  m["processed_until_s"] = static_cast<double>(run.processed_until_ns - run.start_ns) / 1e9;
+  const Trajectory ground_truth = groundTruthOfProcessedPart(run);
   // The trajectories first: they are the run's result whatever the evaluation says.
   if (!out.empty()) {
     writeTumTrajectory(out + "/trajectory.tum", run.online);
@@ -121,21 +143,21 @@ RunSummary finishRun(const RunRecord& run, eval::Alignment alignment, const std:
   const Trajectory scored(run.online.begin() + static_cast<std::ptrdiff_t>(
                                                    std::min(run.evaluated_from, run.online.size())),
                           run.online.end());
-  if (!run.ground_truth.empty() && scored.size() >= 2) {
+  if (!ground_truth.empty() && scored.size() >= 2) {
     eval::EvalOptions o;
     o.alignment = alignment;
     try {
-      s.online = eval::evaluate(scored, run.ground_truth, o);
+      s.online = eval::evaluate(scored, ground_truth, o);
       m.update(eval::toJson(*s.online));
       if (run.evaluated_from > 0) m["evaluated_from_state"] = run.evaluated_from;
       s.nees = s.online->nees;
       if (run.smoothed.size() >= 2) {
-        s.smoothed = eval::evaluate(run.smoothed, run.ground_truth, o);
+        s.smoothed = eval::evaluate(run.smoothed, ground_truth, o);
         m["smoothed"] = eval::toJson(*s.smoothed);
       }
       if (run.anchored_in_ground_truth_frame) {
         o.alignment = eval::Alignment::kNone;
-        const eval::EvalResult raw = eval::evaluate(scored, run.ground_truth, o);
+        const eval::EvalResult raw = eval::evaluate(scored, ground_truth, o);
         s.nees = raw.nees;
         if (raw.nees) {
           m["nees"] = eval::toJson(raw)["nees"];
@@ -152,9 +174,10 @@ RunSummary finishRun(const RunRecord& run, eval::Alignment alignment, const std:
   m.update(run.extra);
   if (out.empty()) return s;
   if (s.online) {
-    writeFullStateCsv(out + "/groundtruth.csv", run.ground_truth);
+    writeFullStateCsv(out + "/groundtruth.csv", ground_truth);
     writeFileAtomically(out + "/metrics.json", m.dump(2) + "\n");
-    writeFileAtomically(out + "/report.html", htmlReport(reportData(run, *s.online, s)));
+    writeFileAtomically(out + "/report.html",
+                        htmlReport(reportData(run, ground_truth, *s.online, s)));
   } else {
     // No scores for this run: leave no stale ones from an earlier run in the folder.
     for (const char* f : {"/groundtruth.csv", "/metrics.json", "/report.html"}) {

@@ -4,6 +4,7 @@
 // trajectory_smoothed.tum and states_smoothed.csv (the final estimate of every keyframe),
 // config.yaml (the configuration in force), and, when ground truth is present,
 // groundtruth.csv, metrics.json and report.html. Every file is written whole or not at all.
+// An interrupted run (SIGINT / SIGTERM) writes the same files for the part it processed.
 #include <optional>
 #include <string>
 #include <vector>
@@ -32,8 +33,14 @@ struct RunRecord {
   Trajectory ground_truth;  ///< empty if there is none
   std::vector<FrameTiming> timing;
   double data_duration_s = 0.0;  ///< seconds of sensor data processed
-  double wall_s = 0.0;           ///< processing time for all of it
-  std::string config_yaml;       ///< formatRunConfig of the values in force
+  /// The run was stopped by a signal before the end of its data: everything here covers the
+  /// data up to processed_until_ns, and the ground truth is cut there too (plus one sample,
+  /// so that the last estimate can still be interpolated against it).
+  bool interrupted = false;
+  Timestamp start_ns = 0;            ///< the first frame's time
+  Timestamp processed_until_ns = 0;  ///< the last frame (or keyframe) processed
+  double wall_s = 0.0;               ///< processing time for all of it
+  std::string config_yaml;           ///< formatRunConfig of the values in force
   /// The estimate is anchored in the ground truth's frame (a simulation started from the
   /// true state): the NEES is then evaluated without alignment, since an alignment fitted
   /// to the errors would move the well-known first poses away from the truth.

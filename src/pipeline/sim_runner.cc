@@ -68,7 +68,7 @@ Vec6 poseError(const Pose3& estimate, const Pose3& truth) {
 SimRunResult runSimulatedSequence(const sim::VioScenario& sc, const EstimatorParams& params,
                                   int keyframe_every,
                                   const std::function<void(const KeyframeEstimate&)>& on_keyframe,
-                                  bool sample_prior) {
+                                  bool sample_prior, const std::atomic<bool>* stop) {
   SimRunResult res;
   const auto start = std::chrono::steady_clock::now();
   const auto [x0, b0] = sample_prior ? samplePriorMean(sc, params)
@@ -84,6 +84,10 @@ SimRunResult runSimulatedSequence(const sim::VioScenario& sc, const EstimatorPar
   std::size_t k = 0;
   std::vector<double> ms;
   for (std::size_t f = keyframe_every; f < sc.frames.size(); f += keyframe_every) {
+    if (stop && stop->load()) {
+      res.stopped = true;
+      break;
+    }
     const sim::CameraFrame& fr = sc.frames[f];
     while (k < sc.imu.samples.size() && sc.imu.samples[k].t_ns <= fr.t_ns) {
       est.addImu(sc.imu.samples[k++]);

@@ -1,9 +1,15 @@
 // `mvio run` as a user runs it: --print-config, --config, --out with its trajectories,
 // metrics.json (reproduced by `mvio eval` on the written files) and report.html, which must
-// load in headless Chromium without errors and draw its plots.
+// load in headless Chromium without errors and draw its plots; a run stopped by SIGINT or
+// SIGTERM, which must still write whole, consistent files for the part it processed.
+#include <signal.h>
+
+#include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -70,6 +76,7 @@ TEST(CliRunOut, WritesTrajectoriesMetricsAndAReportThatLoads) {
     EXPECT_TRUE(m.contains(k)) << k;
   }
   EXPECT_EQ(m["alignment"], "se3");
+  EXPECT_EQ(m["interrupted"], false);
   const double ate = m["ate_rmse_m"].get<double>();
   EXPECT_GT(ate, 0.0);
   EXPECT_LT(ate, 0.5);  // 12 s, about 18 m: a few cm to decimetres
@@ -107,6 +114,118 @@ TEST(CliRunOut, WritesTrajectoriesMetricsAndAReportThatLoads) {
   EXPECT_NE(dom.out.find("data-errors=\"0\""), std::string::npos) << dom.out.substr(0, 400);
   // Top view, height, position error, rotation error, timing.
   EXPECT_NE(dom.out.find("data-plots=\"5\""), std::string::npos) << dom.out.substr(0, 400);
+}
+
+/// Every line of a TUM file: 8 numbers, times strictly increasing; returns the times.
+std::vector<double> checkTumLines(const fs::path& p) {
+  std::vector<double> times;
+  std::istringstream lines(slurp(p));
+  std::string line;
+  int n = 0;
+  while (std::getline(lines, line)) {
+    ++n;
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream fields(line);
+    std::vector<double> v;
+    double x = 0.0;
+    while (fields >> x) v.push_back(x);
+    EXPECT_TRUE(fields.eof()) << p << ":" << n << ": not a number in '" << line << "'";
+    EXPECT_EQ(v.size(), 8u) << p << ":" << n << ": '" << line << "'";
+    if (v.empty()) continue;
+    for (double d : v) EXPECT_TRUE(std::isfinite(d)) << p << ":" << n;
+    if (!times.empty()) {
+      EXPECT_GT(v[0], times.back()) << p << ":" << n;
+    }
+    times.push_back(v[0]);
+  }
+  return times;
+}
+
+void expectNoTemporaryFiles(const fs::path& out) {
+  for (const auto& e : fs::directory_iterator(out)) {
+    EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos) << "left over: " << e.path();
+  }
+}
+
+// The default run (30 s rendered, about 30 s of wall time here) stopped by SIGINT a second
+// after it has initialised: exit 130, a message, and every file whole and consistent with the
+// part processed.
+TEST(CliRunInterrupt, SigintStopsTheRenderedRunAndWritesWhatWasProcessed) {
+  testing::TempDir dir;
+  const fs::path out = dir.path() / "run";
+  testing::CliProcess p({"run", "--out", out.string()}, (dir.path() / "stdout").string(),
+                        (dir.path() / "stderr").string());
+  ASSERT_TRUE(p.started());
+  ASSERT_TRUE(p.waitForOutput(": initialised", std::chrono::seconds(30))) << p.out() << p.err();
+  // Some frames after initialisation (about 20 a second here, fewer on a loaded machine).
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  p.signal(SIGINT);
+  const auto status = p.wait(std::chrono::seconds(30));
+  ASSERT_TRUE(status.has_value()) << "still running 30 s after SIGINT";
+  EXPECT_EQ(*status, 130) << p.out() << p.err();
+  const std::string err = p.err();
+  EXPECT_NE(err.find("mvio run: interrupted by SIGINT at t = "), std::string::npos) << err;
+  EXPECT_NE(err.find("cover what was processed"), std::string::npos) << err;
+
+  for (const char* f :
+       {"trajectory.tum", "states.csv", "trajectory_smoothed.tum", "states_smoothed.csv",
+        "groundtruth.csv", "config.yaml", "metrics.json", "report.html"}) {
+    EXPECT_TRUE(fs::is_regular_file(out / f)) << f;
+  }
+  expectNoTemporaryFiles(out);
+  const std::vector<double> t = checkTumLines(out / "trajectory.tum");
+  // At 20 Hz a second after initialising (at 2 s of data): some states, but not the 561 of
+  // a whole run (2 s to 30 s).
+  EXPECT_GE(t.size(), 5u);
+  EXPECT_LT(t.size(), 500u);
+  const nlohmann::json m = nlohmann::json::parse(slurp(out / "metrics.json"));
+  EXPECT_EQ(m["interrupted"], true);
+  const double until = m["processed_until_s"].get<double>();
+  EXPECT_GT(until, 2.0);
+  EXPECT_LT(until, 29.0);
+  ASSERT_FALSE(t.empty());
+  EXPECT_NEAR(t.back(), until, 1e-9);  // the last frame processed is the file's last state
+  EXPECT_EQ(m["states"].get<std::size_t>(), t.size());
+  EXPECT_LT(m["frames"].get<std::size_t>(), m["frames_in_sequence"].get<std::size_t>());
+  // The other files cover the same part: the full states, the smoothed keyframes and the
+  // ground truth (cut one IMU sample after the last frame).
+  EXPECT_EQ(readFullStateCsv((out / "states.csv").string()).size(), t.size());
+  const std::vector<double> kf = checkTumLines(out / "trajectory_smoothed.tum");
+  ASSERT_FALSE(kf.empty());
+  EXPECT_LE(kf.back(), until + 1e-9);
+  const Trajectory gt = readFullStateCsv((out / "groundtruth.csv").string());
+  ASSERT_FALSE(gt.empty());
+  EXPECT_LE(nsToSeconds(gt.back().t_ns), until + 0.0051);
+  EXPECT_NE(slurp(out / "report.html").find("interrupted"), std::string::npos);
+}
+
+// The known-association run stops inside the library's loop (runSimulatedSequence's stop flag):
+// SIGTERM exits 143 with the outputs of the keyframes processed.
+TEST(CliRunInterrupt, SigtermStopsTheKnownAssociationRun) {
+  testing::TempDir dir;
+  const fs::path out = dir.path() / "run";
+  // 200 s of data: a few seconds of estimation, so the signal lands in the middle.
+  testing::CliProcess p({"run", "--known-association", "--duration", "200", "--out", out.string()},
+                        (dir.path() / "stdout").string(), (dir.path() / "stderr").string());
+  ASSERT_TRUE(p.started());
+  ASSERT_TRUE(p.waitForOutput("     5.0 ", std::chrono::seconds(30))) << p.out() << p.err();
+  p.signal(SIGTERM);
+  const auto status = p.wait(std::chrono::seconds(30));
+  ASSERT_TRUE(status.has_value()) << "still running 30 s after SIGTERM";
+  EXPECT_EQ(*status, 143) << p.out() << p.err();
+  const std::string err = p.err();
+  EXPECT_NE(err.find("mvio run: interrupted by SIGTERM at t = "), std::string::npos) << err;
+  EXPECT_NE(err.find(" keyframes; the outputs in "), std::string::npos) << err;
+  expectNoTemporaryFiles(out);
+  const std::vector<double> t = checkTumLines(out / "trajectory.tum");
+  const nlohmann::json m = nlohmann::json::parse(slurp(out / "metrics.json"));
+  EXPECT_EQ(m["interrupted"], true);
+  const double until = m["processed_until_s"].get<double>();
+  EXPECT_GE(until, 5.0);
+  EXPECT_LT(until, 199.0);
+  ASSERT_FALSE(t.empty());
+  EXPECT_NEAR(t.back(), until, 1e-9);
+  EXPECT_EQ(readFullStateCsv((out / "states.csv").string()).size(), t.size());
 }
 
 TEST(CliRunDataset, ImagesThatDoNotMatchTheCalibrationAreNamed) {

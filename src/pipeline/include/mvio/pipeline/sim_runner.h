@@ -1,6 +1,7 @@
 #pragma once
 /// Runs the estimator on a simulated sequence (known data association, keyframes every
 /// `keyframe_every` camera frames) and scores it against the simulated truth.
+#include <atomic>
 #include <functional>
 #include <utility>
 #include <vector>
@@ -30,6 +31,9 @@ struct SimRunResult {
   /// Median back-end time over the first and the last quarter of the keyframes.
   double backend_ms_first_quarter = 0.0, backend_ms_last_quarter = 0.0;
   double wall_s = 0.0;  ///< estimator time for the whole sequence
+  /// `*stop` was set before the last keyframe: everything above covers the keyframes up to
+  /// online.back() only.
+  bool stopped = false;
 };
 
 /// The errors of one keyframe estimate against the scenario's truth.
@@ -53,9 +57,12 @@ std::pair<NavState, ImuBias> samplePriorMean(const sim::VioScenario& scenario,
                                              const EstimatorParams& params);
 
 /// Runs the estimator over the scenario with a keyframe every `keyframe_every` frames. The
-/// prior mean is samplePriorMean() unless `sample_prior` is false (then the truth).
+/// prior mean is samplePriorMean() unless `sample_prior` is false (then the truth). `stop`
+/// (e.g. set by a signal handler) is read before each keyframe: once it is true the run ends
+/// there and the result covers the keyframes processed so far (`stopped`).
 SimRunResult runSimulatedSequence(
     const sim::VioScenario& scenario, const EstimatorParams& params, int keyframe_every = 10,
-    const std::function<void(const KeyframeEstimate&)>& on_keyframe = {}, bool sample_prior = true);
+    const std::function<void(const KeyframeEstimate&)>& on_keyframe = {}, bool sample_prior = true,
+    const std::atomic<bool>* stop = nullptr);
 
 }  // namespace mvio
