@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <mutex>
+#include <exception>
 #include <thread>
 
 #include <mvio/experiments/monte_carlo.h>
@@ -28,8 +29,9 @@ MonteCarloResult runMonteCarlo(const MonteCarloParams& p,
   std::vector<std::vector<Vec3>> world_rot_err(p.runs);
   std::atomic<int> next{0}, done{0};
   std::mutex mu;
+  std::exception_ptr failure;  // the first run that threw; the others stop
   const auto worker = [&] {
-    for (int r; (r = next++) < p.runs;) {
+    for (int r; (r = next++) < p.runs;) try {
       sim::VioScenarioParams sp = p.scenario;
       sp.seed = p.scenario.seed + static_cast<std::uint64_t>(r);
       const sim::VioScenario sc = sim::makeVioScenario(sp);
@@ -45,11 +47,16 @@ MonteCarloResult runMonteCarlo(const MonteCarloParams& p,
         std::lock_guard<std::mutex> lock(mu);
         progress(d, p.runs);
       }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mu);
+      if (!failure) failure = std::current_exception();
+      next = p.runs;
     }
   };
   std::vector<std::thread> pool;
   for (int i = 0; i < std::max(1, p.threads); ++i) pool.emplace_back(worker);
   for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
 
   MonteCarloResult res;
   const std::size_t K = runs.front().online.size();

@@ -25,6 +25,45 @@ ImuFactor::ImuFactor(Key pose_i, Key vel_i, Key pose_j, Key vel_j, Key bias_i, P
                   NoiseModel::fromCovariance(checkedForFactor(pim).covariance())),
       pim_(std::move(pim)) {}
 
+namespace {
+const PreintegratedImu& checkedForCombined(const PreintegratedImu& pim) {
+  checkedForFactor(pim);
+  if (pim.covarianceModel() != ImuCovariance::kWithBiasRandomWalk) {
+    throw InputError("CombinedImuFactor", 0, "",
+                     "the preintegration must propagate the bias random walk "
+                     "(ImuCovariance::kWithBiasRandomWalk)");
+  }
+  return pim;
+}
+}  // namespace
+
+CombinedImuFactor::CombinedImuFactor(Key pose_i, Key vel_i, Key pose_j, Key vel_j, Key bias_i,
+                                     Key bias_j, PreintegratedImu pim)
+    : TypedFactor({pose_i, vel_i, pose_j, vel_j, bias_i, bias_j},
+                  NoiseModel::fromCovariance(checkedForCombined(pim).combinedCovariance())),
+      pim_(std::move(pim)) {}
+
+Vec15 CombinedImuFactor::evaluate(const Pose3& T_i, const Vec3& v_i, const Pose3& T_j,
+                                  const Vec3& v_j, const ImuBias& b_i, const ImuBias& b_j,
+                                  MatRC<15, 6>* J_Ti, MatRC<15, 3>* J_vi, MatRC<15, 6>* J_Tj,
+                                  MatRC<15, 3>* J_vj, MatRC<15, 6>* J_bi,
+                                  MatRC<15, 6>* J_bj) const {
+  Mat96 A_Ti, A_Tj, A_bi;
+  Mat93 A_vi, A_vj;
+  Vec15 r;
+  r.head<9>() = pim_.residual(T_i, v_i, T_j, v_j, b_i, J_Ti ? &A_Ti : nullptr,
+                              J_vi ? &A_vi : nullptr, J_Tj ? &A_Tj : nullptr,
+                              J_vj ? &A_vj : nullptr, J_bi ? &A_bi : nullptr);
+  r.tail<6>() = b_j.vector() - b_i.vector();
+  if (J_Ti) *J_Ti << A_Ti, Mat6::Zero();
+  if (J_vi) *J_vi << A_vi, MatRC<6, 3>::Zero();
+  if (J_Tj) *J_Tj << A_Tj, Mat6::Zero();
+  if (J_vj) *J_vj << A_vj, MatRC<6, 3>::Zero();
+  if (J_bi) *J_bi << A_bi, -Mat6::Identity();
+  if (J_bj) *J_bj << Mat96::Zero(), Mat6::Identity();
+  return r;
+}
+
 BiasRandomWalkFactor::BiasRandomWalkFactor(Key bias_i, Key bias_j, double dt_ij,
                                            const ImuParams& params)
     : TypedFactor({bias_i, bias_j},

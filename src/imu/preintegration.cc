@@ -1,7 +1,9 @@
 #include <cmath>
+#include <type_traits>
 
 #include <fmt/format.h>
 
+#include <mvio/core/assert.h>
 #include <mvio/core/error.h>
 #include <mvio/imu/preintegration.h>
 
@@ -31,8 +33,9 @@ void checkReading(const Vec3& omega_b, const Vec3& acc_b, double dt) {
 
 }  // namespace
 
-PreintegratedImu::PreintegratedImu(const ImuParams& params, const ImuBias& bias_hat)
-    : params_(params) {
+PreintegratedImu::PreintegratedImu(const ImuParams& params, const ImuBias& bias_hat,
+                                   ImuCovariance model)
+    : params_(params), model_(model) {
   params_.validateOrThrow("PreintegratedImu");
   reset(bias_hat);
 }
@@ -49,6 +52,8 @@ void PreintegratedImu::reset(const ImuBias& bias_hat) {
   dv_.setZero();
   dp_.setZero();
   cov_.setZero();
+  walk_cov_.setZero();
+  cross_.setZero();
   J_R_bg_.setZero();
   J_v_bg_.setZero();
   J_v_ba_.setZero();
@@ -72,35 +77,63 @@ void PreintegratedImu::integrate(const Vec3& omega_b, const Vec3& acc_b, double 
   //   A = [ D      0     0 ]    D  = dR_{k,k+1}^T
   //       [ Av     I     0 ]    Av = -dR_ik a^ dt
   //       [ Av dt/2 dt I  I ]
-  // First X = A Sigma by block rows, then Sigma' = X A^T by block columns.
+  // Sigma' = A Sigma A^T = (A (A Sigma)^T)^T for a symmetric Sigma, each product by block rows.
+  const Mat3 D = dRk.transpose();
+  const Mat3 Av = -dt * Ra;
+  const auto applyA = [&](const auto& S) {
+    using M = std::decay_t<decltype(S)>;
+    M X;
+    const auto S_r = S.template topRows<3>();
+    const auto S_v = S.template middleRows<3>(3);
+    const auto S_p = S.template bottomRows<3>();
+    const Eigen::Matrix<double, 3, M::ColsAtCompileTime> AvS = Av * S_r;
+    X.template topRows<3>().noalias() = D * S_r;
+    X.template middleRows<3>(3) = AvS + S_v;
+    X.template bottomRows<3>() = (0.5 * dt) * AvS + dt * S_v + S_p;
+    return X;
+  };
+  // B Sigma B^T for B = [Jr dt, 0; 0, dR dt; 0, dR dt^2/2] (the map of Knowl 3 of a
+  // per-axis gyro / accelerometer rate error) and Sigma = diag(vg I, va I): since
+  // dR dR^T = I the accelerometer part is a multiple of I.
+  const auto addRateNoise = [&](Mat9& S, double vg, double va) {
+    const double gd = vg * dt2, ad = va * dt2;
+    S.topLeftCorner<3, 3>().noalias() += gd * (Jr * Jr.transpose());
+    S.block<3, 3>(3, 3).diagonal().array() += ad;
+    S.block<3, 3>(3, 6).diagonal().array() += 0.5 * dt * ad;
+    S.block<3, 3>(6, 3).diagonal().array() += 0.5 * dt * ad;
+    S.block<3, 3>(6, 6).diagonal().array() += 0.25 * dt2 * ad;
+  };
+  const auto symmetrised = [](const Mat9& S) -> Mat9 { return 0.5 * (S + S.transpose()); };
+
+  if (model_ == ImuCovariance::kWithBiasRandomWalk) {
+    // The rate error of this step is db_k + eta_k, where db_k = b_k - b_i is the bias
+    // random walk since keyframe i (variance t_ik sigma_bw^2 per axis), correlated with
+    // the previous steps' db through cross_ = Cov(r, db_k). With G = -B (the step's bias
+    // sensitivity, as in the Jacobian recursion below):
+    //   W'     = A W A^T + A C G^T + G C^T A^T + G Sigma_bb G^T
+    //   C'     = A C + G Sigma_bb
+    const double vbg = params_.gyroBiasStepVariance(dt_ij_);
+    const double vba = params_.accelBiasStepVariance(dt_ij_);
+    const Eigen::Matrix<double, 9, 6> Y = applyA(cross_);  // A C
+    Mat9 Z;                                                 // A C G^T
+    Z.leftCols<3>().noalias() = (-dt) * Y.leftCols<3>() * Jr.transpose();
+    Z.middleCols<3>(3).noalias() = (-dt) * Y.rightCols<3>() * dR_.transpose();
+    Z.rightCols<3>() = (0.5 * dt) * Z.middleCols<3>(3);
+    Mat9 W = applyA(Mat9(applyA(walk_cov_).transpose()));
+    W += Z + Z.transpose();
+    addRateNoise(W, vbg, vba);
+    walk_cov_ = symmetrised(W);
+    cross_ = Y;
+    cross_.topLeftCorner<3, 3>().noalias() -= (dt * vbg) * Jr;
+    cross_.block<3, 3>(3, 3).noalias() -= (dt * vba) * dR_;
+    cross_.block<3, 3>(6, 3).noalias() -= (0.5 * dt2 * vba) * dR_;
+  }
   {
-    const Mat3 D = dRk.transpose();
-    const Mat3 Av = -dt * Ra;
-    Mat9 X;
-    const auto S_r = cov_.topRows<3>();
-    const auto S_v = cov_.middleRows<3>(3);
-    const auto S_p = cov_.bottomRows<3>();
-    const Eigen::Matrix<double, 3, 9> AvS = Av * S_r;
-    X.topRows<3>().noalias() = D * S_r;
-    X.middleRows<3>(3) = AvS + S_v;
-    X.bottomRows<3>() = (0.5 * dt) * AvS + dt * S_v + S_p;
-
-    const Eigen::Matrix<double, 9, 3> XrAvT = X.leftCols<3>() * Av.transpose();
-    cov_.leftCols<3>().noalias() = X.leftCols<3>() * D.transpose();
-    cov_.middleCols<3>(3) = XrAvT + X.middleCols<3>(3);
-    cov_.rightCols<3>() = (0.5 * dt) * XrAvT + dt * X.middleCols<3>(3) + X.rightCols<3>();
-
-    // + B Sigma_eta B^T with B = [Jr dt, 0; 0, dR dt; 0, dR dt^2/2] and Sigma_eta =
-    // diag(sg^2, sa^2)/dt. Since dR dR^T = I the accelerometer part is a multiple of I.
-    const double gyro_var_dt2 = params_.gyroDiscreteVariance(dt) * dt2;  // (Jr dt) S (Jr dt)^T
-    const double sa2dt = params_.accelDiscreteVariance(dt) * dt2;        // (dR dt) S (dR dt)^T
-    cov_.topLeftCorner<3, 3>().noalias() += gyro_var_dt2 * (Jr * Jr.transpose());
-    cov_.block<3, 3>(3, 3).diagonal().array() += sa2dt;
-    cov_.block<3, 3>(3, 6).diagonal().array() += 0.5 * dt * sa2dt;
-    cov_.block<3, 3>(6, 3).diagonal().array() += 0.5 * dt * sa2dt;
-    cov_.block<3, 3>(6, 6).diagonal().array() += 0.25 * dt2 * sa2dt;
+    Mat9 S = applyA(Mat9(applyA(cov_).transpose()));
+    // + B Sigma_eta B^T with Sigma_eta = diag(sg^2, sa^2) / dt (Knowl 3).
+    addRateNoise(S, params_.gyroDiscreteVariance(dt), params_.accelDiscreteVariance(dt));
     // Keep Sigma exactly symmetric against rounding.
-    cov_ = 0.5 * (cov_ + cov_.transpose()).eval();
+    cov_ = symmetrised(S);
   }
 
   // --- Bias Jacobians (Knowl 4). Each uses the values at k, so update p, then v, then R.
@@ -119,6 +152,18 @@ void PreintegratedImu::integrate(const Vec3& omega_b, const Vec3& acc_b, double 
   ++num_samples_;
   if (num_samples_ % kNormalizeEvery == 0)
     dR_ = SO3::fromQuaternion(Eigen::Quaterniond(dR_)).matrix();
+}
+
+Mat15 PreintegratedImu::combinedCovariance() const {
+  MVIO_ASSERT(model_ == ImuCovariance::kWithBiasRandomWalk,
+              "combinedCovariance() needs a PreintegratedImu built with "
+              "ImuCovariance::kWithBiasRandomWalk");
+  Mat15 S;
+  S.topLeftCorner<9, 9>() = cov_ + walk_cov_;
+  S.topRightCorner<9, 6>() = cross_;
+  S.bottomLeftCorner<6, 9>() = cross_.transpose();
+  S.bottomRightCorner<6, 6>() = params_.biasRandomWalkCovariance(dt_ij_);
+  return S;
 }
 
 PreintegratedDelta PreintegratedImu::biasCorrectedDelta(const ImuBias& b) const {

@@ -42,6 +42,17 @@ double readDouble(const std::string& file, const YAML::Node& n, const std::strin
 
 std::string number(double v) { return fmt::format("{}", v); }
 
+/// A section or parameter name. YAML allows a sequence or a map as a key (`? [a]: 1`), which
+/// names nothing here; `field` is the section it is in ("" at the top).
+std::string keyName(const std::string& file, const YAML::Node& key, const std::string& field) {
+  if (!key.IsScalar()) {
+    throw InputError(
+        file, lineOf(key), field,
+        key.IsNull() ? "empty key" : "expected a name as key, found a sequence or map");
+  }
+  return key.as<std::string>();
+}
+
 /// The per-component relinearisation thresholds of a variable type ('x' pose, 'v' velocity,
 /// 'b' bias), created from the scalar threshold if absent.
 VecX& thresholdsOf(Isam2Params& is, char type) {
@@ -129,6 +140,9 @@ std::vector<Param> table(RunConfig& c) {
     p.print = [&imu] { return number(imu.gravity_w.z()); };
     t.push_back(std::move(p));
   }
+  flag("imu", "combined_factor", &e.combined_imu_factor,
+       "one IMU factor with the bias random walk inside the interval (15x15 covariance) "
+       "instead of an IMU factor plus a separate bias random-walk factor");
   flag("imu", "use_dataset_noise", &c.use_dataset_imu_noise,
        "take the noise densities from the dataset's sensor.yaml when it has one");
 
@@ -300,7 +314,7 @@ RunConfig loadRunConfig(const std::string& path, const RunConfig& base) {
     return s;
   };
   for (const auto& section : root) {
-    const std::string name = section.first.as<std::string>();
+    const std::string name = keyName(path, section.first, "");
     const auto sit = by_section.find(name);
     if (sit == by_section.end()) {
       throw InputError(path, lineOf(section.first), name,
@@ -311,7 +325,7 @@ RunConfig loadRunConfig(const std::string& path, const RunConfig& base) {
       throw InputError(path, lineOf(section.second), name, "expected a map of parameters");
     }
     for (const auto& entry : section.second) {
-      const std::string key = entry.first.as<std::string>();
+      const std::string key = keyName(path, entry.first, name);
       const auto kit = sit->second.find(key);
       if (kit == sit->second.end()) {
         throw InputError(path, lineOf(entry.first), name + "." + key,

@@ -18,7 +18,9 @@ Key B(std::size_t i) { return symbol('b', i); }
 
 Estimator::Estimator(const EstimatorParams& params, Timestamp t0_ns, const NavState& x0,
                      const ImuBias& b0)
-    : params_(params), isam_(params.isam2), pim_(params.imu, b0), integrated_until_(t0_ns) {
+    : params_(params), isam_(params.isam2), pim_(params.imu, b0,
+           params.combined_imu_factor ? ImuCovariance::kWithBiasRandomWalk
+                                      : ImuCovariance::kMeasurementNoise), integrated_until_(t0_ns) {
   Mat15 cov = Mat15::Zero();
   const auto sq = [](double s) { return s * s; };
   cov.diagonal() << Vec3::Constant(sq(params.prior_rotation_sigma)),
@@ -96,8 +98,13 @@ KeyframeEstimate Estimator::addKeyframe(
   values.insert(B(j), initial ? initial->second : b_i);
 
   FactorGraph g;
-  g.emplace<ImuFactor>(X(i), V(i), X(j), V(j), B(i), pim_);
-  g.emplace<BiasRandomWalkFactor>(B(i), B(j), pim_.dt(), params_.imu);
+  if (params_.combined_imu_factor) {
+    g.emplace<CombinedImuFactor>(X(i), V(i), X(j), V(j), B(i), B(j), pim_);
+  } else {
+    g.emplace<ImuFactor>(X(i), V(i), X(j), V(j), B(i), pim_);
+    g.emplace<BiasRandomWalkFactor>(B(i), B(j), pim_.dt(), params_.imu);
+  }
+  const std::size_t num_imu_factors = g.size();
 
   // Structureless factors: a landmark seen from two keyframes gets one; when it gains an
   // observation its factor is replaced.
@@ -139,11 +146,11 @@ KeyframeEstimate Estimator::addKeyframe(
                        fmt::format("back-end step failed at keyframe {}: {}", j, extra.message));
     }
   }
-  // new_factor_indices follow the order of g: IMU, bias, then one per landmark.
+  // new_factor_indices follow the order of g: the IMU factor(s), then one per landmark.
   for (std::size_t k = 0; k < added_for.size(); ++k) {
     Landmark& l = landmarks_[added_for[k]];
     if (!l.factor) ++active_vision_factors_;
-    l.factor = r.new_factor_indices[2 + k];
+    l.factor = r.new_factor_indices[num_imu_factors + k];
   }
   keyframe_times_.push_back(t_ns);
   pim_.reset(isam_.estimate<ImuBias>(B(j)));

@@ -28,8 +28,18 @@ SimulatedImu simulateImu(const Trajectory& trajectory, const ImuSimOptions& o) {
     const TrajectorySample s = trajectory.at(nsToSeconds(t_ns - o.t0_ns));
     ImuSample m;
     m.t_ns = t_ns;
-    m.omega_b = s.omega_b + bias.gyro();
-    m.acc_b = s.specificForce(o.params.gravity_w) + bias.acc();
+    if (o.reading == ImuReading::kIntervalConsistent) {
+      const Timestamp t1_ns = o.t0_ns + std::llround(static_cast<double>(k + 1) * 1e9 / o.rate_hz);
+      const double dt = nsToSeconds(t1_ns - t_ns);
+      const NavState x1 = trajectory.at(nsToSeconds(t1_ns - o.t0_ns)).state;
+      const Mat3 RkT = s.state.rotation().matrix().transpose();
+      m.omega_b = logMap(RkT * x1.rotation().matrix()) / dt + bias.gyro();
+      m.acc_b = RkT * (x1.velocity() - s.state.velocity() - dt * o.params.gravity_w) / dt +
+                bias.acc();
+    } else {
+      m.omega_b = s.omega_b + bias.gyro();
+      m.acc_b = s.specificForce(o.params.gravity_w) + bias.acc();
+    }
     if (o.add_noise) {
       // Each reading is held over the interval to the next one: sigma^2 / dt per sample.
       const double dt = 1.0 / o.rate_hz;

@@ -35,6 +35,7 @@ VioScenario makeVioScenario(const VioScenarioParams& p) {
   o.bias_random_walk = true;
   o.initial_bias = p.initial_bias;
   o.seed = p.seed;
+  o.reading = p.imu_reading;
   s.imu = simulateImu(s.trajectory, o);
 
   Mat3 R_b_c;

@@ -161,6 +161,64 @@ TEST(ImuFactor, RefusesAnIntervalOfOneSampleWithAClearError) {
                             symbol('b', 0), pim));
 }
 
+TEST(CombinedImuFactor, JacobiansMatchCentralDifferencesAndTheResidualStacksBothFactors) {
+  testing::Random rng(99);
+  for (int trial = 0; trial < 60; ++trial) {
+    const ImuCase c0 = randomCase(rng);
+    // The same readings, preintegrated with the bias walk in the covariance.
+    PreintegratedImu pim(paperNoise(), c0.pim.biasHat(), ImuCovariance::kWithBiasRandomWalk);
+    testing::Random rng2(1000 + trial);
+    const Vec3 w0 = rng2.normal3(1.0), a0 = rng2.normal3(2.0) + Vec3(0, 0, 9.81);
+    for (int k = 0; k < 60; ++k) pim.integrate(w0 + rng2.normal3(0.2), a0 + rng2.normal3(0.5), 0.005);
+    const ImuBias bj(c0.bi.gyro() + rng.normal3(0.01), c0.bi.acc() + rng.normal3(0.1));
+    const CombinedImuFactor f(symbol('x', 0), symbol('v', 0), symbol('x', 1), symbol('v', 1),
+                              symbol('b', 0), symbol('b', 1), pim);
+    MatRC<15, 6> J_Ti, J_Tj, J_bi, J_bj;
+    MatRC<15, 3> J_vi, J_vj;
+    const Vec15 r0 = f.evaluate(c0.Ti, c0.vi, c0.Tj, c0.vj, c0.bi, bj, &J_Ti, &J_vi, &J_Tj, &J_vj,
+                                &J_bi, &J_bj);
+    EXPECT_TRUE(r0.head<9>().isApprox(pim.residual(c0.Ti, c0.vi, c0.Tj, c0.vj, c0.bi)));
+    EXPECT_TRUE(r0.tail<6>().isApprox(bj.vector() - c0.bi.vector()));
+    const auto r = [&](const Pose3& Ti, const Vec3& vi, const Pose3& Tj, const Vec3& vj,
+                       const ImuBias& b0, const ImuBias& b1) -> VecX {
+      return f.evaluate(Ti, vi, Tj, vj, b0, b1, nullptr, nullptr, nullptr, nullptr, nullptr,
+                        nullptr);
+    };
+    const auto& c = c0;
+    EXPECT_TRUE(jacobianNear(J_Ti, numericalJacobian(
+                                       [&](const Pose3& x) { return r(x, c.vi, c.Tj, c.vj, c.bi, bj); },
+                                       c.Ti)));
+    EXPECT_TRUE(jacobianNear(J_vi, numericalJacobian(
+                                       [&](const Vec3& x) { return r(c.Ti, x, c.Tj, c.vj, c.bi, bj); },
+                                       c.vi)));
+    EXPECT_TRUE(jacobianNear(J_Tj, numericalJacobian(
+                                       [&](const Pose3& x) { return r(c.Ti, c.vi, x, c.vj, c.bi, bj); },
+                                       c.Tj)));
+    EXPECT_TRUE(jacobianNear(J_vj, numericalJacobian(
+                                       [&](const Vec3& x) { return r(c.Ti, c.vi, c.Tj, x, c.bi, bj); },
+                                       c.vj)));
+    EXPECT_TRUE(jacobianNear(J_bi, numericalJacobian(
+                                       [&](const ImuBias& x) { return r(c.Ti, c.vi, c.Tj, c.vj, x, bj); },
+                                       c.bi)))
+        << "b_i, trial " << trial;
+    EXPECT_TRUE(jacobianNear(J_bj, numericalJacobian(
+                                       [&](const ImuBias& x) { return r(c.Ti, c.vi, c.Tj, c.vj, c.bi, x); },
+                                       bj)));
+  }
+}
+
+TEST(CombinedImuFactor, RefusesAPreintegrationWithoutTheBiasWalk) {
+  PreintegratedImu pim(paperNoise());
+  for (int k = 0; k < 10; ++k) pim.integrate(Vec3(0.1, 0, 0), Vec3(0, 0, 9.81), 0.005);
+  try {
+    CombinedImuFactor f(symbol('x', 0), symbol('v', 0), symbol('x', 1), symbol('v', 1),
+                        symbol('b', 0), symbol('b', 1), pim);
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("kWithBiasRandomWalk"), std::string::npos) << e.what();
+  }
+}
+
 TEST(BiasRandomWalkFactor, ResidualJacobiansAndCovariance) {
   const ImuParams p = paperNoise();
   const BiasRandomWalkFactor f(symbol('b', 0), symbol('b', 1), 0.5, p);

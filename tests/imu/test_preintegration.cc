@@ -170,6 +170,30 @@ DiscreteTruth discreteTruth(const ImuBias& bias, bool irregular_dt) {
   return d;
 }
 
+// Interval-consistent simulated readings (sim::ImuReading::kIntervalConsistent) reproduce
+// the continuous trajectory's rotation and velocity exactly when held, and its position to
+// the trapezoidal rule; instantaneous readings leave a first-order discretisation error.
+TEST(Preintegration, IntervalConsistentReadingsReproduceTheContinuousTrajectory) {
+  const sim::CircleTrajectory traj;
+  const auto residualAfter = [&](sim::ImuReading reading) {
+    sim::ImuSimOptions o;
+    o.rate_hz = 200.0;
+    o.duration_s = 1.0;
+    o.params = testParams();
+    o.reading = reading;
+    const auto s = sim::simulateImu(traj, o).samples;
+    PreintegratedImu pim(testParams());
+    for (std::size_t k = 0; k + 1 < s.size(); ++k) pim.integrate(s[k].omega_b, s[k].acc_b, 0.005);
+    const NavState xi = traj.at(0.0).state, xj = traj.at(nsToSeconds(s.back().t_ns)).state;
+    return pim.residual(xi.pose(), xi.velocity(), xj.pose(), xj.velocity(), ImuBias());
+  };
+  const Vec9 consistent = residualAfter(sim::ImuReading::kIntervalConsistent);
+  const Vec9 instantaneous = residualAfter(sim::ImuReading::kInstantaneous);
+  EXPECT_LT(consistent.head<6>().norm(), 1e-9) << consistent.transpose();
+  EXPECT_LT(consistent.tail<3>().norm(), 1e-5) << consistent.transpose();
+  EXPECT_GT(instantaneous.head<6>().norm(), 1e-4) << instantaneous.transpose();
+}
+
 TEST(Preintegration, ResidualIsZeroAtTheTrueStatesOfANoiseFreeSimulation) {
   const ImuBias bias(Vec3(0.01, -0.02, 0.015), Vec3(0.1, 0.05, -0.08));
   for (bool irregular : {false, true}) {

@@ -25,6 +25,29 @@ class ImuFactor : public TypedFactor<ImuFactor, 9, Pose3, Vec3, Pose3, Vec3, Imu
   PreintegratedImu pim_;
 };
 
+/// The IMU factor and the bias random walk as one factor, so that the bias walking inside
+/// the interval is accounted for: r = [r_dR, r_dv, r_dp, b_j - b_i] between
+/// (T_w_bi, v_i, T_w_bj, v_j, b_i, b_j), whitened by PreintegratedImu::combinedCovariance().
+/// Replaces an ImuFactor plus a BiasRandomWalkFactor on the same interval.
+class CombinedImuFactor : public TypedFactor<CombinedImuFactor, 15, Pose3, Vec3, Pose3, Vec3,
+                                             ImuBias, ImuBias> {
+ public:
+  /// InputError if `pim` holds fewer than 2 samples or was not built with
+  /// ImuCovariance::kWithBiasRandomWalk.
+  CombinedImuFactor(Key pose_i, Key vel_i, Key pose_j, Key vel_j, Key bias_i, Key bias_j,
+                    PreintegratedImu pim);
+
+  const PreintegratedImu& preintegrated() const { return pim_; }
+
+  Vec15 evaluate(const Pose3& T_i, const Vec3& v_i, const Pose3& T_j, const Vec3& v_j,
+                 const ImuBias& b_i, const ImuBias& b_j, MatRC<15, 6>* J_Ti, MatRC<15, 3>* J_vi,
+                 MatRC<15, 6>* J_Tj, MatRC<15, 3>* J_vj, MatRC<15, 6>* J_bi,
+                 MatRC<15, 6>* J_bj) const;
+
+ private:
+  PreintegratedImu pim_;
+};
+
 /// r = b_j - b_i (order [b_g, b_a]) with covariance dt_ij diag(sigma_bg^2 I, sigma_ba^2 I).
 class BiasRandomWalkFactor : public TypedFactor<BiasRandomWalkFactor, 6, ImuBias, ImuBias> {
  public:

@@ -19,10 +19,22 @@ struct PreintegratedDelta {
   Vec3 p;  ///< dp_ij [m], frame i
 };
 
+/// What the propagated covariance accounts for.
+enum class ImuCovariance {
+  /// The white measurement noise only (Knowl 3): the bias is constant over the interval.
+  /// Pairs with a separate bias random-walk factor (ImuFactor + BiasRandomWalkFactor).
+  kMeasurementNoise,
+  /// Also the bias random walk inside the interval and its correlation with the bias change
+  /// b_j - b_i: the joint 15x15 covariance of combinedCovariance(), for CombinedImuFactor.
+  /// About twice the cost per step.
+  kWithBiasRandomWalk,
+};
+
 class PreintegratedImu {
  public:
   /// `params` are validated (InputError if invalid); `bias_hat` is the linearisation point.
-  explicit PreintegratedImu(const ImuParams& params, const ImuBias& bias_hat = ImuBias());
+  explicit PreintegratedImu(const ImuParams& params, const ImuBias& bias_hat = ImuBias(),
+                            ImuCovariance model = ImuCovariance::kMeasurementNoise);
 
   /// Adds one reading held over `dt` seconds: updates the increments, the covariance
   /// (Knowl 3: Sigma <- A Sigma A^T + B Sigma_eta B^T) and the bias Jacobians (Knowl 4).
@@ -41,8 +53,14 @@ class PreintegratedImu {
   const Mat3& deltaR() const { return dR_; }  ///< dR_ij at b_hat
   const Vec3& deltaV() const { return dv_; }  ///< dv_ij at b_hat [m/s]
   const Vec3& deltaP() const { return dp_; }  ///< dp_ij at b_hat [m]
-  /// Sigma_ij, order [dphi, dv, dp].
+  /// Sigma_ij, order [dphi, dv, dp], of the white measurement noise alone (Knowl 3).
   const Mat9& covariance() const { return cov_; }
+  ImuCovariance covarianceModel() const { return model_; }
+  /// The covariance of the combined residual [r_dR, r_dv, r_dp, b_j - b_i] at the true
+  /// states (order [dphi, dv, dp, b_g, b_a]): the bias walks from b_i during the interval,
+  /// which adds to the top-left 9x9 block and correlates it with the bias change. Only
+  /// with ImuCovariance::kWithBiasRandomWalk (asserted).
+  Mat15 combinedCovariance() const;
 
   /// d dR/d b_g: dR(b_hat + db) ~= dR(b_hat) Exp(J_R_bg db_g). (d dR/d b_a = 0.)
   const Mat3& J_R_bg() const { return J_R_bg_; }
@@ -68,6 +86,7 @@ class PreintegratedImu {
 
  private:
   ImuParams params_;
+  ImuCovariance model_;
   ImuBias bias_hat_;
   double dt_ij_ = 0.0;
   int num_samples_ = 0;
@@ -75,6 +94,8 @@ class PreintegratedImu {
   Vec3 dv_;
   Vec3 dp_;
   Mat9 cov_;
+  Mat9 walk_cov_;                      ///< the bias walk's part of Cov(r) (kWithBiasRandomWalk)
+  Eigen::Matrix<double, 9, 6> cross_;  ///< Cov(r, b_k - b_i) (kWithBiasRandomWalk)
   Mat3 J_R_bg_, J_v_bg_, J_v_ba_, J_p_bg_, J_p_ba_;
 };
 

@@ -46,6 +46,10 @@ struct EstimatorParams {
   /// one Gauss-Newton step from the IMU prediction can leave the estimate short of the
   /// optimum its covariance describes.
   int extra_updates = 1;
+  /// One CombinedImuFactor per interval (the bias walks inside the interval and is
+  /// correlated with the bias change), instead of an ImuFactor plus a BiasRandomWalkFactor
+  /// that take the bias as constant between keyframes.
+  bool combined_imu_factor = true;
   Isam2Params isam2;
   /// Prior standard deviations on the first state: rotation [rad], position [m],
   /// velocity [m/s], gyro bias [rad/s], accelerometer bias [m/s^2].

@@ -10,6 +10,20 @@
 
 namespace mvio::sim {
 
+/// What a noise-free reading is.
+enum class ImuReading {
+  /// The angular velocity and specific force at the sample's instant. Integrating them held
+  /// over each interval (as preintegration does) leaves a first-order discretisation error.
+  kInstantaneous,
+  /// The readings that, held over [t_k, t_k+1) as in Knowl 2, reproduce the true rotation
+  /// and velocity at t_k+1 exactly: omega = Log(R_k^T R_k+1) / dt and
+  /// a = R_k^T (v_k+1 - v_k - g dt) / dt (the position then follows the trapezoidal rule).
+  /// Like an IMU that reports increments (delta angle / delta velocity) rather than
+  /// instantaneous values; with it, a consistency test measures the estimator and not the
+  /// simulator's discretisation.
+  kIntervalConsistent,
+};
+
 struct ImuSimOptions {
   double rate_hz = 200.0;         ///< sampling rate [Hz]
   double duration_s = 10.0;       ///< samples at t0, t0 + 1/rate, ... while t <= t0 + duration
@@ -18,6 +32,7 @@ struct ImuSimOptions {
   bool add_noise = false;         ///< white noise with the densities of `params`
   bool bias_random_walk = false;  ///< let the bias drift with the random walks of `params`
   ImuBias initial_bias;           ///< bias at t0 (added to every reading)
+  ImuReading reading = ImuReading::kInstantaneous;
   std::uint64_t seed = 1;
 };
 

@@ -30,6 +30,10 @@ struct VioScenarioParams {
   CircleParams trajectory;  ///< defaults give about 120 m in 80 s (radius 5 m)
   double duration_s = 80.0;
   double imu_rate_hz = 200.0;
+  /// Interval-consistent readings by default: with instantaneous ones the held-reading
+  /// discretisation alone leaves a residual of up to 0.3 sigma per 0.5 s interval at 200 Hz
+  /// (rotation), a systematic error that a consistency test would charge to the estimator.
+  ImuReading imu_reading = ImuReading::kIntervalConsistent;
   double camera_rate_hz = 20.0;
   ImuParams imu = ImuParams::paperSimulation();
   ImuBias initial_bias = ImuBias(Vec3(0.002, -0.003, 0.001), Vec3(0.05, -0.04, 0.03));
