@@ -59,3 +59,9 @@ endif()
 if(MVIO_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# libFuzzer targets for the readers (clang only; scripts/fuzz.sh builds and runs them).
+option(MVIO_FUZZ "Build the libFuzzer targets in fuzz/" OFF)
+if(MVIO_FUZZ)
+  add_subdirectory(fuzz)
+endif()

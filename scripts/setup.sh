@@ -11,6 +11,7 @@ packages=(
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-video-dev
   libopencv-features2d-dev libopencv-calib3d-dev
   chromium
+  clang libclang-rt-14-dev  # scripts/fuzz.sh (libFuzzer)
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -26,7 +26,9 @@ mvio_add_test(test_factors SOURCES factors/test_factors.cc graph/test_graph_basi
               graph/test_batch_solver.cc graph/test_isam2.cc graph/test_pose_graph.cc
               factors/test_structureless.cc
               DEPS mvio::factors mvio::sim)
-mvio_add_test(test_io SOURCES io/test_readers.cc io/test_dataset.cc DEPS mvio::io)
+# test_fuzz_regressions replays the fuzzers' inputs, the run configuration's (pipeline) too.
+mvio_add_test(test_io SOURCES io/test_readers.cc io/test_dataset.cc io/test_fuzz_regressions.cc
+              DEPS mvio::io mvio::pipeline)
 mvio_add_test(test_cli SOURCES cli/test_cli.cc DEPS mvio::io nlohmann_json::nlohmann_json)
 add_dependencies(test_cli mvio)
 mvio_add_test(test_eval SOURCES eval/test_trajectory_eval.cc io/test_trajectory_io.cc DEPS mvio::eval)

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <system_error>
 
 #include <fmt/format.h>
 
@@ -173,8 +174,15 @@ std::vector<ImageEntry> readEurocImageList(const std::string& path,
     const std::string name = csv.text(1);
     if (name.empty()) csv.fail(1, "empty file name");
     const fs::path img = fs::path(image_folder) / name;
-    if (!fs::is_regular_file(img)) {
-      csv.fail(1, fmt::format("image '{}' is listed but absent", img.string()));
+    // The error_code overload: a name the system refuses (too long, a loop of links) is bad
+    // input, not a filesystem_error.
+    std::error_code ec;
+    if (!fs::is_regular_file(img, ec)) {
+      const bool absent =
+          !ec || ec == std::errc::no_such_file_or_directory || ec == std::errc::not_a_directory;
+      csv.fail(1, absent ? fmt::format("image '{}' is listed but absent", img.string())
+                         : fmt::format("image '{}' cannot be looked up: {}", img.string(),
+                                       ec.message()));
     }
     e.path = img.string();
     out.push_back(std::move(e));

@@ -75,13 +75,20 @@ std::string requireString(const std::string& path, const YAML::Node& map, const 
 }
 
 namespace {
-std::vector<double> numbers(const std::string& path, const YAML::Node& seq,
-                            const std::string& key) {
+/// The numbers of a flat sequence, or of a sequence of rows (a matrix), in order. Deeper
+/// nesting is refused: no file has it, and an alias can make a sequence hold itself
+/// (`&a [*a]`), which would recurse without end.
+std::vector<double> numbers(const std::string& path, const YAML::Node& seq, const std::string& key,
+                            bool in_row = false) {
   if (!seq.IsSequence()) throw InputError(path, lineOf(seq), key, "expected a sequence of numbers");
   std::vector<double> out;
   for (const auto& e : seq) {
     if (e.IsSequence()) {
-      const auto inner = numbers(path, e, key);
+      if (in_row) {
+        throw InputError(path, lineOf(e), key,
+                         "expected numbers or rows of numbers, found a sequence nested deeper");
+      }
+      const auto inner = numbers(path, e, key, true);
       out.insert(out.end(), inner.begin(), inner.end());
       continue;
     }
