@@ -1,6 +1,7 @@
 // mvio experiment preintegration: preintegrates a simulated IMU stream (the paper's noise,
 // Knowl 10) between keyframes and compares each prediction with the simulated truth, with
 // the NEES of the residual against the preintegrated covariance as a consistency check.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -11,11 +12,14 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <mvio/core/error.h>
 #include <mvio/experiments/bias_correction.h>
 #include <mvio/experiments/euler_comparison.h>
+#include <mvio/experiments/faults.h>
 #include <mvio/experiments/monte_carlo.h>
 #include <mvio/imu/preintegration.h>
 #include <mvio/io/output.h>
+#include <mvio/pipeline/config.h>
 #include <mvio/pipeline/estimator.h>
 #include <mvio/pipeline/sim_runner.h>
 #include <mvio/sim/imu_simulator.h>
@@ -180,12 +184,91 @@ int runBiasCorrection(const BiasCorrectionOptions& o) {
   return 0;
 }
 
+struct FaultOptions {
+  std::string out;
+  double duration_s = 20.0;
+  std::vector<std::string> only;
+  std::uint64_t seed = 1;
+};
+
+int runFaultExperiment(const FaultOptions& o) {
+  FaultRunParams p = defaultFaultRunParams(o.duration_s);
+  p.scenario.seed = o.seed;
+  std::vector<FaultCase> cases = standardFaultCases(o.duration_s);
+  if (!o.only.empty()) {
+    std::vector<FaultCase> chosen;
+    for (const auto& name : o.only) {
+      const auto it = std::find_if(cases.begin(), cases.end(),
+                                   [&](const FaultCase& c) { return c.name == name; });
+      if (it == cases.end()) {
+        std::string names;
+        for (const auto& c : cases) names += (names.empty() ? "" : ", ") + c.name;
+        throw InputError("--only", 0, "", fmt::format("no fault case '{}' (cases: {})", name, names));
+      }
+      chosen.push_back(*it);
+    }
+    cases = std::move(chosen);
+  }
+  fmt::print("mvio experiment faults: {} cases on the rendered sequence ({:.0f} s, seed {})\n",
+             cases.size(), o.duration_s, o.seed);
+  fmt::print("| fault | what is done | expected | refused | re-inits | NaN | ATE [m] | result |\n");
+  fmt::print("|---|---|---|---|---|---|---|---|\n");
+  nlohmann::json j;
+  j["experiment"] = "faults";
+  j["duration_s"] = o.duration_s;
+  j["seed"] = o.seed;
+  std::string csv = "fault,passed,crashed,frames,frames_estimated,refused,reinitializations,non_finite,ate_m,wall_s\n";
+  int failed = 0;
+  for (const FaultCase& c : cases) {
+    const FaultOutcome r = runFaultCase(p, c);
+    failed += r.passed ? 0 : 1;
+    fmt::print("| {} | {} | {} | {} | {} | {} | {} | {} |\n", c.name, c.description, c.expected,
+               r.refused_inputs, r.reinitializations, r.non_finite_outputs,
+               r.ate_m ? fmt::format("{:.3f}", *r.ate_m) : "-",
+               r.passed ? "pass" : "FAIL: " + r.verdict);
+    std::fflush(stdout);
+    csv += fmt::format("{},{},{},{},{},{},{},{},{},{:.2f}\n", c.name, r.passed ? 1 : 0,
+                       r.crashed ? 1 : 0, r.frames, r.frames_estimated, r.refused_inputs,
+                       r.reinitializations, r.non_finite_outputs,
+                       r.ate_m ? fmt::format("{:.4f}", *r.ate_m) : "", r.wall_s);
+    nlohmann::json e;
+    e["name"] = c.name;
+    e["description"] = c.description;
+    e["expected"] = c.expected;
+    e["passed"] = r.passed;
+    e["verdict"] = r.verdict;
+    e["crashed"] = r.crashed;
+    e["frames"] = r.frames;
+    e["frames_estimated"] = r.frames_estimated;
+    e["refused_inputs"] = r.refused_inputs;
+    e["refused_examples"] = r.refused_messages;
+    e["reinitializations"] = r.reinitializations;
+    e["non_finite_outputs"] = r.non_finite_outputs;
+    e["events"] = r.events;
+    e["ate_m"] = r.ate_m ? nlohmann::json(*r.ate_m) : nlohmann::json();
+    e["distance_m"] = r.distance_m;
+    e["initialized_after_s"] =
+        r.initialized_after_s ? nlohmann::json(*r.initialized_after_s) : nlohmann::json();
+    e["wall_s"] = r.wall_s;
+    j["cases"].push_back(e);
+  }
+  j["failed"] = failed;
+  if (!o.out.empty()) {
+    writeFileAtomically(o.out + "/faults.csv", csv);
+    writeFileAtomically(o.out + "/summary.json", j.dump(2) + "\n");
+    fmt::print("wrote {0}/faults.csv, {0}/summary.json\n", o.out);
+  }
+  if (failed > 0) fmt::print("{} of {} cases did not behave as expected\n", failed, cases.size());
+  return failed > 0 ? 1 : 0;
+}
+
 struct MonteCarloOptions {
   std::string out;
   int runs = 50;
   double duration_s = 80.0;
   int threads = 2;
   std::uint64_t seed = 1;
+  std::string config_path;
 };
 
 double rmsOf(const std::vector<double>& v) {
@@ -200,6 +283,11 @@ int runMonteCarloExperiment(const MonteCarloOptions& o) {
   p.threads = o.threads;
   p.scenario.duration_s = o.duration_s;
   p.scenario.seed = o.seed;
+  RunConfig config;
+  if (!o.config_path.empty()) {
+    config = loadRunConfig(o.config_path);
+    p.estimator = estimatorParamsFrom(config, p.scenario.focal);
+  }
   fmt::print("mvio experiment montecarlo: {} runs of {:.0f} s on {} threads\n", o.runs,
              o.duration_s, o.threads);
   // Progress on the terminal only (a log file gets just the result).
@@ -261,6 +349,7 @@ int runMonteCarloExperiment(const MonteCarloOptions& o) {
   j["run_smoothed_rotation_rmse_deg"] = r.run_smoothed_rotation_rmse_deg;
   j["run_backend_ms_median"] = r.backend_ms_median_per_run;
   j["wall_s"] = r.wall_s;
+  j["config_yaml"] = formatRunConfig(config);
   writeFileAtomically(o.out + "/montecarlo.csv", csv);
   writeFileAtomically(o.out + "/nees.svg", nees_svg);
   writeFileAtomically(o.out + "/errors.svg", err_svg);
@@ -498,7 +587,26 @@ void addExperimentCommand(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   mc->add_option("--seed", m->seed, "seed of the first run (run r uses seed + r)")
       ->capture_default_str();
+  mc->add_option("--config", m->config_path,
+                 "run configuration YAML (as for `mvio run`): its estimator settings "
+                 "(vision, prior, isam2, imu.combined_factor) apply; the IMU noise and camera "
+                 "are the scenario's");
   mc->callback([m, exit_code] { *exit_code = runMonteCarloExperiment(*m); });
+
+  auto fo = std::make_shared<FaultOptions>();
+  CLI::App* fa = cmd->add_subcommand(
+      "faults",
+      "Fault injection (issue 7): the rendered sequence with dropped IMU samples and frames, "
+      "repeated or out-of-order timestamps, NaN readings, black and blurred frames, "
+      "camera-IMU time offsets and a 3 g shock, each checked against its expected outcome. "
+      "Exit 1 if any case did not behave as expected.");
+  fa->add_option("--out", fo->out, "output folder (faults.csv, summary.json)");
+  fa->add_option("--duration", fo->duration_s, "rendered sequence length [s]")
+      ->check(CLI::Range(8.0, 600.0))
+      ->capture_default_str();
+  fa->add_option("--only", fo->only, "run only these cases (names as in the table)");
+  fa->add_option("--seed", fo->seed, "random seed")->capture_default_str();
+  fa->callback([fo, exit_code] { *exit_code = runFaultExperiment(*fo); });
 
   auto bo = std::make_shared<BiasExperimentOptions>();
   CLI::App* bi = cmd->add_subcommand(

@@ -1,3 +1,3 @@
 find_package(Threads REQUIRED)
-mvio_add_module(experiments SOURCES bias_correction.cc monte_carlo.cc euler_comparison.cc
-                DEPS mvio::pipeline mvio::sim mvio::imu Threads::Threads)
+mvio_add_module(experiments SOURCES bias_correction.cc monte_carlo.cc euler_comparison.cc faults.cc
+                DEPS mvio::pipeline mvio::sim mvio::imu mvio::eval Threads::Threads)

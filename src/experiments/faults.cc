@@ -1,0 +1,300 @@
+#include <mvio/experiments/faults.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include <mvio/core/error.h>
+#include <mvio/eval/trajectory_eval.h>
+#include <mvio/sim/renderer.h>
+
+namespace mvio {
+namespace {
+
+// Three passes of a (2r+1)-wide box filter along rows then columns: close to a Gaussian of
+// sigma = r (a strong motion or focus blur at r = 4).
+GrayImage blurred(const GrayImage& in, int r) {
+  GrayImage img = in;
+  std::vector<int> line;
+  const auto pass = [&](int n, int stride, int count, int step) {
+    for (int c = 0; c < count; ++c) {
+      std::uint8_t* px = img.pixels.data() + static_cast<std::ptrdiff_t>(c) * step;
+      line.assign(static_cast<std::size_t>(n), 0);
+      for (int i = 0; i < n; ++i) line[static_cast<std::size_t>(i)] = px[i * stride];
+      for (int i = 0; i < n; ++i) {
+        int sum = 0;
+        for (int d = -r; d <= r; ++d) sum += line[static_cast<std::size_t>(std::clamp(i + d, 0, n - 1))];
+        px[i * stride] = static_cast<std::uint8_t>(sum / (2 * r + 1));
+      }
+    }
+  };
+  for (int k = 0; k < 3; ++k) {
+    pass(img.width, 1, img.height, img.width);   // rows
+    pass(img.height, img.width, img.width, 1);   // columns
+  }
+  return img;
+}
+
+bool finiteOutput(const FrameOutput& f) {
+  if (!f.T_w_b.rotation().matrix().allFinite() || !f.T_w_b.translation().allFinite()) return false;
+  if (!f.v_w.allFinite() || !f.bias.vector().allFinite()) return false;
+  return !f.pose_covariance || f.pose_covariance->allFinite();
+}
+
+Timestamp at(double duration_s, double fraction) { return secondsToNs(duration_s * fraction); }
+
+void eraseImu(SensorStreams& s, const std::function<bool(std::size_t, const ImuSample&)>& drop) {
+  std::vector<ImuSample> kept;
+  for (std::size_t k = 0; k < s.imu.size(); ++k) {
+    if (!drop(k, s.imu[k])) kept.push_back(s.imu[k]);
+  }
+  s.imu = std::move(kept);
+}
+
+void eraseFrames(SensorStreams& s, const std::function<bool(std::size_t, Timestamp)>& drop) {
+  SensorStreams out;
+  out.imu = std::move(s.imu);
+  for (std::size_t k = 0; k < s.t_ns.size(); ++k) {
+    if (drop(k, s.render_t_ns[k])) continue;
+    out.t_ns.push_back(s.t_ns[k]);
+    out.render_t_ns.push_back(s.render_t_ns[k]);
+    out.edit.push_back(s.edit[k]);
+  }
+  s = std::move(out);
+}
+
+void editFrames(SensorStreams& s, Timestamp from, Timestamp to, SensorStreams::ImageEdit e) {
+  for (std::size_t k = 0; k < s.t_ns.size(); ++k) {
+    if (s.render_t_ns[k] >= from && s.render_t_ns[k] < to) s.edit[k] = e;
+  }
+}
+
+}  // namespace
+
+FaultRunParams defaultFaultRunParams(double duration_s) {
+  FaultRunParams p;
+  p.scenario.duration_s = duration_s;
+  return p;
+}
+
+std::vector<FaultCase> standardFaultCases(double T) {
+  using Edit = SensorStreams::ImageEdit;
+  std::vector<FaultCase> c;
+  c.push_back({"none", "no fault (the reference)", "runs, initialises once", nullptr, 0.5, 0});
+  c.push_back({"imu_drop_single", "every 37th IMU sample dropped (single missing samples)",
+               "keeps running; the held reading bridges each 10 ms hole",
+               [](SensorStreams& s) { eraseImu(s, [](std::size_t k, auto&) { return k % 37 == 36; }); },
+               0.5, 0});
+  c.push_back({"imu_gap_0.5s", fmt::format("no IMU for 0.5 s from {:.1f} s", 0.5 * T),
+               "keeps running (the gap is bridged by the last reading) or re-initialises; no NaN",
+               [T](SensorStreams& s) {
+                 const Timestamp a = at(T, 0.5), b = a + secondsToNs(0.5);
+                 eraseImu(s, [&](std::size_t, const ImuSample& x) { return x.t_ns > a && x.t_ns < b; });
+               },
+               1.0, 0});
+  c.push_back({"frames_dropped",
+               fmt::format("every 5th frame dropped, and all frames for 1 s from {:.1f} s", 0.55 * T),
+               "keeps running on the IMU through the hole",
+               [T](SensorStreams& s) {
+                 const Timestamp a = at(T, 0.55), b = a + secondsToNs(1.0);
+                 eraseFrames(s, [&](std::size_t k, Timestamp t) { return k % 5 == 4 || (t >= a && t < b); });
+               },
+               0.5, 0});
+  c.push_back({"imu_duplicate_timestamps", "every 100th IMU sample sent twice",
+               "the repeats are refused and counted; the run is unaffected",
+               [](SensorStreams& s) {
+                 std::vector<ImuSample> out;
+                 for (std::size_t k = 0; k < s.imu.size(); ++k) {
+                   out.push_back(s.imu[k]);
+                   if (k % 100 == 99) out.push_back(s.imu[k]);
+                 }
+                 s.imu = std::move(out);
+               },
+               0.5, 10});
+  c.push_back({"imu_out_of_order", "pairs of IMU samples swapped every 250 samples",
+               "the late sample of each pair is refused and counted",
+               [](SensorStreams& s) {
+                 for (std::size_t k = 249; k + 1 < s.imu.size(); k += 250) std::swap(s.imu[k], s.imu[k + 1]);
+               },
+               0.5, 5});
+  c.push_back({"frames_out_of_order",
+               fmt::format("two frames swapped at {:.1f} s and one frame sent twice at {:.1f} s",
+                           0.3 * T, 0.6 * T),
+               "the late and repeated frames are refused and counted",
+               [T](SensorStreams& s) {
+                 const auto idx = [&](double f) {
+                   return static_cast<std::size_t>(std::lower_bound(s.render_t_ns.begin(), s.render_t_ns.end(), at(T, f)) - s.render_t_ns.begin());
+                 };
+                 const std::size_t a = idx(0.3), b = idx(0.6);
+                 std::swap(s.t_ns[a], s.t_ns[a + 1]);
+                 std::swap(s.render_t_ns[a], s.render_t_ns[a + 1]);
+                 s.t_ns.insert(s.t_ns.begin() + static_cast<std::ptrdiff_t>(b), s.t_ns[b]);
+                 s.render_t_ns.insert(s.render_t_ns.begin() + static_cast<std::ptrdiff_t>(b), s.render_t_ns[b]);
+                 s.edit.insert(s.edit.begin() + static_cast<std::ptrdiff_t>(b), s.edit[b]);
+               },
+               0.5, 2});
+  c.push_back({"imu_nan", "one IMU sample with NaN readings in each second",
+               "the NaN samples are refused and counted; nothing non-finite downstream",
+               [](SensorStreams& s) {
+                 for (std::size_t k = 100; k < s.imu.size(); k += 200) s.imu[k].acc_b.x() = NAN;
+               },
+               0.5, 5});
+  c.push_back({"black_frames",
+               fmt::format("one black frame at {:.1f} s, five at {:.1f} s", 0.35 * T, 0.7 * T),
+               "tracking is lost for those frames and recovers; keeps running",
+               [T](SensorStreams& s) {
+                 editFrames(s, at(T, 0.35), at(T, 0.35) + secondsToNs(0.05), Edit::kBlack);
+                 editFrames(s, at(T, 0.7), at(T, 0.7) + secondsToNs(0.25), Edit::kBlack);
+               },
+               0.5, 0});
+  c.push_back({"blur_burst", fmt::format("10 frames (0.5 s) blurred (sigma about 4 px) from {:.1f} s", 0.45 * T),
+               "fewer tracks during the burst; keeps running",
+               [T](SensorStreams& s) {
+                 editFrames(s, at(T, 0.45), at(T, 0.45) + secondsToNs(0.5), Edit::kBlur);
+               },
+               0.5, 0});
+  for (int ms : {-20, 5, 10, 20}) {
+    c.push_back({fmt::format("time_offset_{}ms", ms),
+                 ms < 0 ? fmt::format("camera timestamps {} ms early against the IMU", -ms)
+                        : fmt::format("camera timestamps {} ms late against the IMU", ms),
+                 "keeps running; accuracy degrades with the offset",
+                 [ms](SensorStreams& s) {
+                   for (auto& t : s.t_ns) t += static_cast<Timestamp>(ms) * 1000000;
+                 },
+                 ms >= 20 ? 1.0 : 0.6, 0});
+  }
+  c.push_back({"shock_3g", fmt::format("a 3 g accelerometer spike for 10 ms at {:.1f} s", 0.5 * T),
+               "keeps running; the estimate absorbs the spike without NaN",
+               [T](SensorStreams& s) {
+                 const Timestamp a = at(T, 0.5);
+                 for (auto& x : s.imu) {
+                   if (x.t_ns >= a && x.t_ns < a + secondsToNs(0.01)) x.acc_b += Vec3(3 * 9.81, 0.0, 0.0);
+                 }
+               },
+               1.0, 0});
+  return c;
+}
+
+FaultOutcome runFaultCase(const FaultRunParams& params, const FaultCase& fault) {
+  const auto start = std::chrono::steady_clock::now();
+  FaultOutcome out;
+  out.name = fault.name.empty() ? "none" : fault.name;
+  const sim::VioScenario sc = sim::makeVioScenario(params.scenario);
+  auto camera = std::make_shared<PinholeRadtan>(sim::scenarioCamera(params.scenario));
+  PipelineParams pp = params.pipeline;
+  pp.estimator.T_b_c = sc.T_b_c;
+  pp.estimator.focal_length = camera->focalLength();
+  pp.estimator.imu = params.scenario.imu;
+  const sim::Scene scene(sim::sceneParamsFor(params.scenario));
+  const sim::Renderer renderer(*camera, sim::RenderOptions());
+
+  SensorStreams s;
+  s.imu = sc.imu.samples;
+  for (const auto& f : sc.frames) {
+    s.t_ns.push_back(f.t_ns);
+    s.render_t_ns.push_back(f.t_ns);
+    s.edit.push_back(SensorStreams::ImageEdit::kNone);
+  }
+  if (fault.apply) fault.apply(s);
+
+  VioPipeline vio(pp, camera);
+  Trajectory estimate;  // frames after the last re-initialisation
+  const auto refuse = [&](const InputError& e) {
+    ++out.refused_inputs;
+    if (out.refused_messages.size() < 5) out.refused_messages.push_back(e.what());
+  };
+  std::size_t k = 0;
+  int reinits = 0;
+  try {
+    for (std::size_t i = 0; i < s.t_ns.size(); ++i) {
+      for (; k < s.imu.size() && s.imu[k].t_ns <= s.t_ns[i]; ++k) {
+        try {
+          vio.addImu(s.imu[k]);
+        } catch (const InputError& e) {
+          refuse(e);
+        }
+      }
+      GrayImage img = renderer.render(scene, sim::cameraPose(sc, s.render_t_ns[i]),
+                                      sim::frameNoiseSeed(params.scenario.seed, static_cast<std::int64_t>(i)));
+      if (s.edit[i] == SensorStreams::ImageEdit::kBlack) {
+        std::fill(img.pixels.begin(), img.pixels.end(), std::uint8_t{0});
+      } else if (s.edit[i] == SensorStreams::ImageEdit::kBlur) {
+        img = blurred(img, 4);
+      }
+      ++out.frames;
+      FrameOutput f;
+      try {
+        f = vio.addFrame(s.t_ns[i], img);
+      } catch (const InputError& e) {
+        refuse(e);
+        continue;
+      }
+      if (!f.event.empty()) {
+        out.events.push_back(fmt::format("{:.2f} s: {}", nsToSeconds(f.t_ns), f.event));
+      }
+      if (vio.reinitializations() != reinits) {
+        reinits = vio.reinitializations();
+        estimate.clear();
+      }
+      if (!f.initialized) continue;
+      if (!finiteOutput(f)) {
+        ++out.non_finite_outputs;
+        continue;
+      }
+      ++out.frames_estimated;
+      if (!out.initialized_after_s) out.initialized_after_s = nsToSeconds(f.t_ns);
+      TrajectoryState st;
+      st.t_ns = f.t_ns;
+      st.T_w_b = f.T_w_b;
+      estimate.push_back(st);
+    }
+  } catch (const std::exception& e) {
+    out.crashed = true;
+    out.crash_message = e.what();
+  }
+  out.reinitializations = vio.reinitializations();
+
+  if (estimate.size() >= 2) {
+    Trajectory gt;
+    for (const auto& x : sc.imu.samples) {
+      TrajectoryState g;
+      g.t_ns = x.t_ns;
+      g.T_w_b = sc.truth(x.t_ns).pose();
+      gt.push_back(g);
+    }
+    eval::EvalOptions eo;
+    eo.alignment = eval::Alignment::kSe3;
+    eo.segment_lengths_m = {1.0};
+    const eval::EvalResult r = eval::evaluate(estimate, gt, eo);
+    out.ate_m = r.ate_m.rmse;
+    out.distance_m = r.distance_m;
+  }
+  out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+  judgeFaultOutcome(fault, &out);
+  return out;
+}
+
+void judgeFaultOutcome(const FaultCase& fault, FaultOutcome* o) {
+  std::vector<std::string> why;
+  if (o->crashed) why.push_back("crashed: " + o->crash_message);
+  if (o->non_finite_outputs > 0)
+    why.push_back(fmt::format("{} non-finite outputs", o->non_finite_outputs));
+  if (!o->ate_m) {
+    why.push_back("no trajectory");
+  } else if (*o->ate_m > fault.max_ate_m) {
+    why.push_back(fmt::format("ATE {:.3f} m above {:.2f} m", *o->ate_m, fault.max_ate_m));
+  }
+  if (o->refused_inputs < fault.min_refused) {
+    why.push_back(fmt::format("{} inputs refused, expected at least {}", o->refused_inputs,
+                              fault.min_refused));
+  }
+  o->passed = why.empty();
+  o->verdict.clear();
+  if (o->passed) o->verdict = "as expected";
+  for (const auto& w : why) o->verdict += (o->verdict.empty() ? "" : "; ") + w;
+}
+
+}  // namespace mvio

@@ -1,0 +1,81 @@
+// Fault injection on a short rendered sequence (issue 7): the standard cases of
+// `mvio experiment faults`, composed so that three runs cover a stream hole, refused inputs
+// (repeated, out-of-order and NaN), broken images and a sensor spike. The full list runs as
+// the experiment (docs/robustness.md).
+#include <gtest/gtest.h>
+
+#include <mvio/experiments/faults.h>
+
+namespace mvio {
+namespace {
+
+constexpr double kDuration = 10.0;
+
+FaultCase standardCase(const std::string& name) {
+  for (const FaultCase& c : standardFaultCases(kDuration)) {
+    if (c.name == name) return c;
+  }
+  ADD_FAILURE() << "no case " << name;
+  return {};
+}
+
+/// The cases applied one after the other, with the strictest of their requirements.
+FaultCase composed(const std::vector<std::string>& names) {
+  FaultCase all;
+  std::vector<FaultCase> parts;
+  for (const auto& n : names) parts.push_back(standardCase(n));
+  all.name = "composed";
+  all.max_ate_m = 1e9;
+  for (const auto& p : parts) {
+    all.max_ate_m = std::min(all.max_ate_m, p.max_ate_m);
+    all.min_refused += p.min_refused;
+  }
+  all.apply = [parts](SensorStreams& s) {
+    for (const auto& p : parts) p.apply(s);
+  };
+  return all;
+}
+
+void expectAsRequired(const FaultOutcome& r) {
+  EXPECT_FALSE(r.crashed) << r.crash_message;
+  EXPECT_EQ(r.non_finite_outputs, 0);
+  EXPECT_GT(r.frames_estimated, r.frames / 2) << r.name;
+  EXPECT_TRUE(r.passed) << r.name << ": " << r.verdict;
+}
+
+TEST(Faults, AHalfSecondImuGapIsSurvived) {
+  const FaultCase c = standardCase("imu_gap_0.5s");
+  const FaultOutcome r = runFaultCase(defaultFaultRunParams(kDuration), c);
+  expectAsRequired(r);
+  // The verdict is not vacuous: the same outcome fails a requirement it does not meet.
+  FaultCase demanding = c;
+  demanding.min_refused = 1;
+  demanding.max_ate_m = 1e-6;
+  FaultOutcome judged = r;
+  judgeFaultOutcome(demanding, &judged);
+  EXPECT_FALSE(judged.passed);
+  EXPECT_NE(judged.verdict.find("inputs refused"), std::string::npos) << judged.verdict;
+  EXPECT_NE(judged.verdict.find("ATE"), std::string::npos) << judged.verdict;
+}
+
+TEST(Faults, RepeatedOutOfOrderAndNanInputsAreRefusedCountedAndSkipped) {
+  const FaultCase c = composed({"imu_duplicate_timestamps", "imu_out_of_order",
+                                "frames_out_of_order", "imu_nan"});
+  const FaultOutcome r = runFaultCase(defaultFaultRunParams(kDuration), c);
+  expectAsRequired(r);
+  EXPECT_GE(r.refused_inputs, c.min_refused);
+  ASSERT_FALSE(r.refused_messages.empty());
+  // Each refusal names what was wrong.
+  for (const auto& m : r.refused_messages) {
+    EXPECT_NE(m.find("VioPipeline::add"), std::string::npos) << m;
+  }
+}
+
+TEST(Faults, BlackFramesBlurAndAShockAreSurvived) {
+  const FaultOutcome r = runFaultCase(defaultFaultRunParams(kDuration),
+                                      composed({"black_frames", "blur_burst", "shock_3g"}));
+  expectAsRequired(r);
+}
+
+}  // namespace
+}  // namespace mvio
