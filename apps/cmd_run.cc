@@ -11,11 +11,15 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <functional>
 #include <iostream>
 #include <unordered_map>
 
+#include <unistd.h>
+
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include <mvio/core/error.h>
 #include <mvio/io/dataset.h>
@@ -135,6 +139,15 @@ Trajectory scenarioGroundTruth(const sim::VioScenario& sc) {
   return gt;
 }
 
+/// The process's resident memory [MB] (Linux /proc/self/statm), or NaN where unavailable.
+double residentMb() {
+  std::ifstream statm("/proc/self/statm");
+  long pages_total = 0, pages_resident = 0;
+  if (!(statm >> pages_total >> pages_resident)) return NAN;
+  return static_cast<double>(pages_resident) * static_cast<double>(sysconf(_SC_PAGESIZE)) /
+         (1024.0 * 1024.0);
+}
+
 TrajectoryState toState(const KeyframeEstimate& e) {
   TrajectoryState s;
   s.t_ns = e.t_ns;
@@ -186,10 +199,16 @@ int runSimulatedVio(const RunOptions& o) {
   }
   int shown = 0;
   ProgressBar bar("mvio run", sp.duration_s, "s");
+  // Resident memory while the estimator runs (the scenario is already in memory), every
+  // 60 s of data: its growth is the estimator's.
+  std::vector<std::pair<double, double>> memory{{0.0, residentMb()}};
   const SimRunResult r = runSimulatedSequence(
       sc, ep, config.keyframe_every_frames,
       [&](const KeyframeEstimate& e) {
         bar.update(nsToSeconds(e.t_ns));
+        if (nsToSeconds(e.t_ns) >= memory.back().first + 60.0) {
+          memory.emplace_back(nsToSeconds(e.t_ns), residentMb());
+        }
         if (o.quiet || ++shown % 10 != 0) return;
         const KeyframeError err = scoreKeyframe(e, sc);
         bar.finish();
@@ -219,6 +238,8 @@ int runSimulatedVio(const RunOptions& o) {
   rec.anchored_in_ground_truth_frame = true;
   rec.extra["frontend"] = "known data association (simulated observations)";
   rec.extra["backend_ms_p99"] = r.backend_ms_p99;
+  rec.extra["resident_mb"] = nlohmann::json::array();
+  for (const auto& [t, mb] : memory) rec.extra["resident_mb"].push_back({{"t_s", t}, {"mb", mb}});
   rec.extra["backend_ms_first_quarter"] = r.backend_ms_first_quarter;
   rec.extra["backend_ms_last_quarter"] = r.backend_ms_last_quarter;
   rec.extra["simulation"] = {{"position_rmse_m", r.online_position_rmse_m},
@@ -247,6 +268,16 @@ int runSimulatedVio(const RunOptions& o) {
       r.backend_ms_median, r.backend_ms_p99, r.backend_ms_first_quarter, r.backend_ms_last_quarter);
   fmt::print("whole run {:.2f} s for {:.1f} s of data ({:.0f}x real time)\n", r.wall_s,
              rec.data_duration_s, rec.data_duration_s / std::max(r.wall_s, 1e-9));
+  if (memory.size() >= 2 && std::isfinite(memory.front().second)) {
+    const auto& [t1, m1] = memory.back();
+    const auto& [t0, m0] = memory[1];  // after the first minute: the start-up is done
+    fmt::print(
+        "resident memory: {:.0f} MB when the estimator started, {:.0f} MB at {:.0f} s{}\n",
+        memory.front().second, m1, t1,
+        memory.size() >= 3 ? fmt::format("; growth {:.1f} MB per minute of data after the first",
+                                         (m1 - m0) / std::max((t1 - t0) / 60.0, 1e-9))
+                           : "");
+  }
   if (!o.out.empty()) {
     fmt::print(
         "wrote {}: trajectory.tum, states.csv, trajectory_smoothed.tum, states_smoothed.csv, "

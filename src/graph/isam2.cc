@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <cmath>
 #include <unordered_set>
+#include <unordered_set>
 
 #include <fmt/format.h>
 #include <Eigen/Cholesky>
@@ -552,17 +553,42 @@ void Isam2::backSubstitute(Isam2Result* result) {
   }
 }
 
-MatX Isam2::marginalCovariance(Key key) const {
-  // The conditionals on the path from the variable's clique to the root give the joint
-  // density of the path's variables (the rest integrates out), with square-root
-  // information R_path (upper triangular in elimination order). Then
-  // Sigma_kk = E_k^T (R^T R)^-1 E_k = Z^T Z with R^T Z = E_k: one sparse triangular solve,
-  // backward stable, and positive semi-definite by construction. (A recursion of joint
-  // covariances from the root down loses about a factor 1.3 of accuracy per clique.)
-  auto it = clique_of_.find(key);
-  MVIO_ASSERT(it != clique_of_.end(), "no variable {}", keyToString(key));
+MatX Isam2::marginalCovariance(Key key) const { return jointMarginalCovariance({key}); }
+
+MatX Isam2::jointMarginalCovariance(const std::vector<Key>& keys) const {
+  // The conditionals on the paths from the variables' cliques to the root give the joint
+  // density of the paths' variables (the rest integrates out: every clique on a path has its
+  // parent on it too), with square-root information R_path (upper triangular in
+  // elimination order). Then Sigma = E^T (R^T R)^-1 E = Z^T Z with R^T Z = E: one sparse
+  // triangular solve, backward stable, and positive semi-definite by construction. (A
+  // recursion of joint covariances from the root down loses about a factor 1.3 of accuracy
+  // per clique.)
+  MVIO_ASSERT(!keys.empty(), "jointMarginalCovariance of no variable");
   std::vector<const Conditional*> conds;
-  for (const Clique* c = it->second; c; c = c->parent) {
+  std::unordered_set<const Clique*> on_path;
+  Clique* root = nullptr;
+  for (Key key : keys) {
+    auto it = clique_of_.find(key);
+    MVIO_ASSERT(it != clique_of_.end(), "no variable {}", keyToString(key));
+    Clique* top = it->second;
+    while (top->parent) top = top->parent;
+    MVIO_ASSERT(!root || root == top, "{} is in another tree than {}: they are independent",
+                keyToString(key), keyToString(keys.front()));
+    root = top;
+  }
+  // Cliques in an order where each comes after its parent: collect each path bottom-up,
+  // then sort by depth.
+  std::vector<std::pair<int, const Clique*>> cliques;
+  for (Key key : keys) {
+    for (const Clique* c = clique_of_.at(key); c && on_path.insert(c).second; c = c->parent) {
+      int depth = 0;
+      for (const Clique* a = c->parent; a; a = a->parent) ++depth;
+      cliques.emplace_back(depth, c);
+    }
+  }
+  std::stable_sort(cliques.begin(), cliques.end(),
+                   [](const auto& a, const auto& b) { return a.first > b.first; });
+  for (const auto& [depth, c] : cliques) {
     for (const auto& cond : c->conditionals) conds.push_back(&cond);
   }
   std::unordered_map<Key, int> off;
@@ -591,9 +617,15 @@ MatX Isam2::marginalCovariance(Key key) const {
   }
   Eigen::SparseMatrix<double> Rt(n, n);
   Rt.setFromTriplets(t.begin(), t.end());
-  const int dk = static_cast<int>(delta_.at(key).value.size());
+  int dk = 0;
+  for (Key key : keys) dk += static_cast<int>(delta_.at(key).value.size());
   MatX Z = MatX::Zero(n, dk);
-  Z.block(off.at(key), 0, dk, dk).setIdentity();
+  int col = 0;
+  for (Key key : keys) {
+    const int d = static_cast<int>(delta_.at(key).value.size());
+    Z.block(off.at(key), col, d, d).setIdentity();
+    col += d;
+  }
   Rt.triangularView<Eigen::Lower>().solveInPlace(Z);
   return Z.transpose() * Z;
 }

@@ -175,6 +175,9 @@ std::vector<Param> table(RunConfig& c) {
   Isam2Params& is = e.isam2;
   integer("isam2", "relinearize_skip", &is.relinearize_skip, 1, 1000, "updates",
           "check for relinearisation every this many updates");
+  integer("isam2", "max_keyframes", &e.max_keyframes, 0, 1000000, "keyframes",
+          "bounded memory: at this many keyframes in the graph, marginalise all but the newest "
+          "into a prior and restart the smoother from it (0: keep every keyframe)");
   integer("isam2", "extra_steps", &e.extra_updates, 0, 20, "",
           "extra relinearise-and-solve steps after each keyframe's update");
   flag("isam2", "enable_relinearization", &is.enable_relinearization,

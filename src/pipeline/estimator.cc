@@ -18,7 +18,7 @@ Key B(std::size_t i) { return symbol('b', i); }
 
 Estimator::Estimator(const EstimatorParams& params, Timestamp t0_ns, const NavState& x0,
                      const ImuBias& b0)
-    : params_(params), isam_(params.isam2), pim_(params.imu, b0,
+    : params_(params), isam_(std::make_unique<Isam2>(params.isam2)), pim_(params.imu, b0,
            params.combined_imu_factor ? ImuCovariance::kWithBiasRandomWalk
                                       : ImuCovariance::kMeasurementNoise), integrated_until_(t0_ns) {
   Mat15 cov = Mat15::Zero();
@@ -34,7 +34,7 @@ Estimator::Estimator(const EstimatorParams& params, Timestamp t0_ns, const NavSt
   v.insert(X(0), x0.pose());
   v.insert(V(0), x0.velocity());
   v.insert(B(0), b0);
-  const Isam2Result r = isam_.update(g, v);
+  const Isam2Result r = isam_->update(g, v);
   MVIO_ASSERT(r.ok(), "the prior alone failed: {}", r.message);
   keyframe_times_.push_back(t0_ns);
   first_ = estimate(0);
@@ -88,9 +88,9 @@ KeyframeEstimate Estimator::addKeyframe(
   const std::size_t i = keyframe_times_.size() - 1, j = i + 1;
 
   // Initial values from the IMU prediction off the current estimate of keyframe i.
-  const Pose3 T_i = isam_.estimate<Pose3>(X(i));
-  const Vec3 v_i = isam_.estimate<Vec3>(V(i));
-  const ImuBias b_i = isam_.estimate<ImuBias>(B(i));
+  const Pose3 T_i = isam_->estimate<Pose3>(X(i));
+  const Vec3 v_i = isam_->estimate<Vec3>(V(i));
+  const ImuBias b_i = isam_->estimate<ImuBias>(B(i));
   const NavState pred = pim_.predict(NavState(T_i, v_i), b_i);
   Values values;
   values.insert(X(j), initial ? initial->first.pose() : pred.pose());
@@ -129,7 +129,7 @@ KeyframeEstimate Estimator::addKeyframe(
     }
     added_for.push_back(o.landmark);
   }
-  const Isam2Result r = isam_.update(g, values, remove);
+  const Isam2Result r = isam_->update(g, values, remove);
   if (!r.ok()) {
     for (const VisualObservation& o : obs) {  // undo the bookkeeping
       Landmark& l = landmarks_[o.landmark];
@@ -140,7 +140,7 @@ KeyframeEstimate Estimator::addKeyframe(
                      fmt::format("back-end update failed at keyframe {}: {}", j, r.message));
   }
   for (int k = 0; k < params_.extra_updates; ++k) {
-    const Isam2Result extra = isam_.update();
+    const Isam2Result extra = isam_->update();
     if (!extra.ok()) {
       throw InputError("Estimator::addKeyframe", 0, "",
                        fmt::format("back-end step failed at keyframe {}: {}", j, extra.message));
@@ -153,23 +153,84 @@ KeyframeEstimate Estimator::addKeyframe(
     l.factor = r.new_factor_indices[num_imu_factors + k];
   }
   keyframe_times_.push_back(t_ns);
-  pim_.reset(isam_.estimate<ImuBias>(B(j)));
+  pim_.reset(isam_->estimate<ImuBias>(B(j)));
   KeyframeEstimate e = estimate(j);
+  if (params_.max_keyframes > 0 &&
+      keyframesInGraph() >= static_cast<std::size_t>(params_.max_keyframes)) {
+    marginalizeAllButNewest();
+    e.keyframes_in_graph = keyframesInGraph();
+    e.vision_factors = active_vision_factors_;
+  }
   e.update = r;
   e.update_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return e;
 }
 
+void Estimator::marginalizeAllButNewest() {
+  const std::size_t j = keyframe_times_.size() - 1;
+  for (std::size_t i = first_in_graph_; i < j; ++i) {
+    KeyframeEstimate e = estimate(i);
+    e.update = {};
+    marginalized_.push_back(std::move(e));
+  }
+  // The joint marginal of (T_j, v_j, b_j) in the tangent order [dphi, dp, dv, db_g, db_a]
+  // of StatePriorFactor, at the linearisation point; the prior's mean is the estimate.
+  const MatX cov = isam_->jointMarginalCovariance({X(j), V(j), B(j)});
+  const Mat15 sym = 0.5 * (cov + cov.transpose());
+  if (!sym.allFinite() || sym.ldlt().info() != Eigen::Success || sym.diagonal().minCoeff() <= 0) {
+    throw InputError("Estimator::addKeyframe", 0, "",
+                     fmt::format("bounded memory: the marginal covariance of keyframe {} is not "
+                                 "positive definite; keeping the whole graph is not possible "
+                                 "either",
+                                 j));
+  }
+  const Pose3 T = isam_->estimate<Pose3>(X(j));
+  const Vec3 v = isam_->estimate<Vec3>(V(j));
+  const ImuBias b = isam_->estimate<ImuBias>(B(j));
+  auto fresh = std::make_unique<Isam2>(params_.isam2);
+  FactorGraph g;
+  g.emplace<StatePriorFactor>(X(j), V(j), B(j), T, v, b, sym);
+  Values values;
+  values.insert(X(j), T);
+  values.insert(V(j), v);
+  values.insert(B(j), b);
+  const Isam2Result r = fresh->update(g, values);
+  if (!r.ok()) {
+    throw InputError("Estimator::addKeyframe", 0, "",
+                     fmt::format("bounded memory: restarting from keyframe {} failed: {}", j,
+                                 r.message));
+  }
+  isam_ = std::move(fresh);
+  first_in_graph_ = j;
+  ++marginalizations_;
+  // Landmarks seen at keyframe j keep that observation (a later keyframe gives them a factor
+  // again); the others are done with.
+  active_vision_factors_ = 0;
+  for (auto it = landmarks_.begin(); it != landmarks_.end();) {
+    Landmark& l = it->second;
+    if (l.poses.empty() || l.poses.back() != X(j)) {
+      it = landmarks_.erase(it);
+      continue;
+    }
+    l.poses.erase(l.poses.begin(), l.poses.end() - 1);
+    l.xy.erase(l.xy.begin(), l.xy.end() - 1);
+    l.factor.reset();
+    ++it;
+  }
+}
+
 KeyframeEstimate Estimator::estimate(std::size_t i) const {
+  if (i < first_in_graph_) return marginalized_.at(i);
   KeyframeEstimate e;
   e.index = i;
   e.t_ns = keyframe_times_.at(i);
-  e.T_w_b = isam_.estimate<Pose3>(X(i));
-  e.v_w = isam_.estimate<Vec3>(V(i));
-  e.bias = isam_.estimate<ImuBias>(B(i));
-  e.pose_covariance = isam_.marginalCovariance(X(i));
+  e.T_w_b = isam_->estimate<Pose3>(X(i));
+  e.v_w = isam_->estimate<Vec3>(V(i));
+  e.bias = isam_->estimate<ImuBias>(B(i));
+  e.pose_covariance = isam_->marginalCovariance(X(i));
   e.vision_factors = active_vision_factors_;
+  e.keyframes_in_graph = keyframesInGraph();
   return e;
 }
 

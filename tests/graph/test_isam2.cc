@@ -196,6 +196,43 @@ TEST(Isam2, MarginalCovarianceStaysAccurateDeepInALongChain) {
   EXPECT_LT(worst, 1e-8);
 }
 
+TEST(Isam2, JointMarginalCovarianceEqualsTheBlocksOfTheInverseInformation) {
+  // Variables of the newest state (in the root) and old ones deep in the tree, in one call:
+  // the joint block, cross-covariances included, against the dense inverse.
+  testing::ChainOptions o;
+  o.keyframes = 30;
+  o.links_back = 5;
+  o.pose_priors = false;
+  const testing::ImuChain chain = testing::makeImuChain(o);
+  Isam2 isam;
+  for (int i = 0; i < o.keyframes; ++i) {
+    ASSERT_TRUE(isam.update(chain.factors[i], chain.initial[i]).ok());
+  }
+  const Values& theta = isam.linearizationPoint();
+  const testing::DenseSystem sys = testing::denseSystem(isam.factors(), theta);
+  const MatX cov = sys.H.ldlt().solve(MatX::Identity(sys.H.rows(), sys.H.cols()));
+  for (const std::vector<Key>& keys : {std::vector<Key>{X(29), V(29), B(29)},
+                                       std::vector<Key>{V(3), X(29), B(12)}}) {
+    int n = 0;
+    for (Key k : keys) n += static_cast<int>(theta.dim(k));
+    MatX expected(n, n);
+    int r = 0;
+    for (Key a : keys) {
+      int c = 0;
+      for (Key b : keys) {
+        expected.block(r, c, theta.dim(a), theta.dim(b)) =
+            cov.block(sys.offset.at(a), sys.offset.at(b), theta.dim(a), theta.dim(b));
+        c += static_cast<int>(theta.dim(b));
+      }
+      r += static_cast<int>(theta.dim(a));
+    }
+    const MatX got = isam.jointMarginalCovariance(keys);
+    EXPECT_LT((got - expected).norm(), 1e-8 * expected.norm()) << keyToString(keys.front());
+    // The cross-covariances are not negligible, so a block-diagonal answer would fail.
+    EXPECT_GT(expected.block(0, 6, 6, 3).norm(), 1e-3 * expected.norm());
+  }
+}
+
 TEST(Isam2, AFailedUpdateAfterRelinearisationLeavesTheStateExactlyAsBefore) {
   testing::ChainOptions o;
   o.keyframes = 12;

@@ -45,6 +45,37 @@ TEST(Estimator, TracksTheSimulatedTrajectory) {
   }
 }
 
+// Bounded memory: with max_keyframes the graph never holds more keyframes than that, the
+// estimate stays accurate and its covariance sane across the marginalisations, and every
+// keyframe (marginalised or not) still has its estimate.
+TEST(Estimator, BoundedMemoryKeepsTheGraphSmallAndTheEstimateSane) {
+  const sim::VioScenario sc = shortScenario();
+  EstimatorParams p = paramsFor(sc);
+  p.max_keyframes = 10;
+  std::size_t largest = 0, resets = 0, previous = 0;
+  const SimRunResult r = runSimulatedSequence(sc, p, 10, [&](const KeyframeEstimate& e) {
+    largest = std::max(largest, e.keyframes_in_graph);
+    if (e.keyframes_in_graph < previous) ++resets;
+    previous = e.keyframes_in_graph;
+  });
+  const SimRunResult full = runSimulatedSequence(sc, paramsFor(sc));
+  std::cout << "bounded (10 keyframes): online RMSE " << r.online_position_rmse_m
+            << " m, mean NEES " << r.mean_nees << "; unbounded " << full.online_position_rmse_m
+            << " m\n";
+  ASSERT_EQ(r.online.size(), 41u);
+  ASSERT_EQ(r.smoothed.size(), 41u);
+  EXPECT_LE(largest, 10u);
+  EXPECT_GE(resets, 4u);  // 40 keyframes in windows of 10
+  EXPECT_LT(r.online_position_rmse_m, 0.3);
+  EXPECT_LT(r.online_position_rmse_m, 3.0 * full.online_position_rmse_m + 0.05);
+  EXPECT_GT(r.mean_nees, 1.0);
+  EXPECT_LT(r.mean_nees, 20.0);
+  for (const auto& e : r.smoothed) {
+    ASSERT_TRUE(e.T_w_b.translation().allFinite());
+    ASSERT_TRUE(e.pose_covariance.allFinite());
+  }
+}
+
 TEST(Estimator, IsDeterministic) {
   const sim::VioScenario sc = shortScenario(3);
   const SimRunResult a = runSimulatedSequence(sc, paramsFor(sc));

@@ -106,6 +106,9 @@ class Isam2 {
   /// the corresponding block of the inverse information matrix. Computed from the root down
   /// the clique path, so it is cheap for the variables of the root (the newest state).
   MatX marginalCovariance(Key key) const;
+  /// The joint marginal covariance of several variables (of one tree), blocks in the order
+  /// of `keys`, each in its variable's tangent space.
+  MatX jointMarginalCovariance(const std::vector<Key>& keys) const;
 
   std::size_t numCliques() const;
   /// Number of cliques between the variable's clique and its root (0: in the root).

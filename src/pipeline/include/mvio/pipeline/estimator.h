@@ -6,6 +6,7 @@
 /// observations; one iSAM2 update per keyframe. Synchronous and deterministic.
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <optional>
 #include <utility>
 #include <vector>
@@ -50,6 +51,12 @@ struct EstimatorParams {
   /// correlated with the bias change), instead of an ImuFactor plus a BiasRandomWalkFactor
   /// that take the bias as constant between keyframes.
   bool combined_imu_factor = true;
+  /// Bounded memory (0: keep every keyframe): when the graph holds this many keyframes, every
+  /// state but the newest is marginalised into a Gaussian prior on the newest (its joint
+  /// 15x15 marginal covariance) and the smoother restarts from it; the older keyframes keep
+  /// their last estimates. Vision information that ties the newest state to older ones and
+  /// has not reached the marginal is dropped with them.
+  int max_keyframes = 0;
   Isam2Params isam2;
   /// Prior standard deviations on the first state: rotation [rad], position [m],
   /// velocity [m/s], gyro bias [rad/s], accelerometer bias [m/s^2].
@@ -75,6 +82,8 @@ struct KeyframeEstimate {
   Isam2Result update;
   double update_ms = 0.0;  ///< back-end time of this keyframe
   int vision_factors = 0;  ///< active structureless factors after the update
+  /// Keyframes in the graph after the update (bounded by EstimatorParams::max_keyframes).
+  std::size_t keyframes_in_graph = 0;
 };
 
 class Estimator {
@@ -98,7 +107,11 @@ class Estimator {
   std::size_t numKeyframes() const { return keyframe_times_.size(); }
   /// Current (smoothed) estimate of keyframe i.
   KeyframeEstimate estimate(std::size_t i) const;
-  const Isam2& solver() const { return isam_; }
+  const Isam2& solver() const { return *isam_; }
+  /// Keyframes in the current graph (all of them unless EstimatorParams::max_keyframes).
+  std::size_t keyframesInGraph() const { return keyframe_times_.size() - first_in_graph_; }
+  /// How often the graph was marginalised down to its newest state (bounded memory).
+  int marginalizations() const { return marginalizations_; }
   const KeyframeEstimate& first() const { return first_; }
 
  private:
@@ -108,9 +121,11 @@ class Estimator {
     std::optional<std::size_t> factor;
   };
   void integrateUntil(Timestamp t_ns);
+  /// Bounded memory: the newest state's joint marginal becomes the prior of a new graph.
+  void marginalizeAllButNewest();
 
   EstimatorParams params_;
-  Isam2 isam_;
+  std::unique_ptr<Isam2> isam_;
   PreintegratedImu pim_;
   std::optional<ImuSample> last_imu_;
   Timestamp integrated_until_ = 0;
@@ -118,6 +133,9 @@ class Estimator {
   std::map<std::uint64_t, Landmark> landmarks_;
   KeyframeEstimate first_;
   int active_vision_factors_ = 0;
+  std::size_t first_in_graph_ = 0;  ///< keyframes before it were marginalised
+  std::vector<KeyframeEstimate> marginalized_;  ///< their last estimates (no update record)
+  int marginalizations_ = 0;
 };
 
 }  // namespace mvio
