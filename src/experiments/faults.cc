@@ -82,18 +82,18 @@ FaultRunParams defaultFaultRunParams(double duration_s) {
 std::vector<FaultCase> standardFaultCases(double T) {
   using Edit = SensorStreams::ImageEdit;
   std::vector<FaultCase> c;
-  c.push_back({"none", "no fault (the reference)", "runs, initialises once", nullptr, 0.5, 0});
+  c.push_back({"none", "no fault (the reference)", "runs, initialises once", nullptr, 0.5, 0, ""});
   c.push_back({"imu_drop_single", "every 37th IMU sample dropped (single missing samples)",
                "keeps running; the held reading bridges each 10 ms hole",
                [](SensorStreams& s) { eraseImu(s, [](std::size_t k, auto&) { return k % 37 == 36; }); },
-               0.5, 0});
+               0.5, 0, ""});
   c.push_back({"imu_gap_0.5s", fmt::format("no IMU for 0.5 s from {:.1f} s", 0.5 * T),
                "keeps running (the gap is bridged by the last reading) or re-initialises; no NaN",
                [T](SensorStreams& s) {
                  const Timestamp a = at(T, 0.5), b = a + secondsToNs(0.5);
                  eraseImu(s, [&](std::size_t, const ImuSample& x) { return x.t_ns > a && x.t_ns < b; });
                },
-               1.0, 0});
+               1.0, 0, ""});
   c.push_back({"frames_dropped",
                fmt::format("every 5th frame dropped, and all frames for 1 s from {:.1f} s", 0.55 * T),
                "keeps running on the IMU through the hole",
@@ -101,7 +101,7 @@ std::vector<FaultCase> standardFaultCases(double T) {
                  const Timestamp a = at(T, 0.55), b = a + secondsToNs(1.0);
                  eraseFrames(s, [&](std::size_t k, Timestamp t) { return k % 5 == 4 || (t >= a && t < b); });
                },
-               0.5, 0});
+               0.5, 0, ""});
   c.push_back({"imu_duplicate_timestamps", "every 100th IMU sample sent twice",
                "the repeats are refused and counted; the run is unaffected",
                [](SensorStreams& s) {
@@ -112,13 +112,13 @@ std::vector<FaultCase> standardFaultCases(double T) {
                  }
                  s.imu = std::move(out);
                },
-               0.5, 10});
+               0.5, 10, ""});
   c.push_back({"imu_out_of_order", "pairs of IMU samples swapped every 250 samples",
                "the late sample of each pair is refused and counted",
                [](SensorStreams& s) {
                  for (std::size_t k = 249; k + 1 < s.imu.size(); k += 250) std::swap(s.imu[k], s.imu[k + 1]);
                },
-               0.5, 5});
+               0.5, 5, ""});
   c.push_back({"frames_out_of_order",
                fmt::format("two frames swapped at {:.1f} s and one frame sent twice at {:.1f} s",
                            0.3 * T, 0.6 * T),
@@ -134,13 +134,13 @@ std::vector<FaultCase> standardFaultCases(double T) {
                  s.render_t_ns.insert(s.render_t_ns.begin() + static_cast<std::ptrdiff_t>(b), s.render_t_ns[b]);
                  s.edit.insert(s.edit.begin() + static_cast<std::ptrdiff_t>(b), s.edit[b]);
                },
-               0.5, 2});
+               0.5, 2, ""});
   c.push_back({"imu_nan", "one IMU sample with NaN readings in each second",
                "the NaN samples are refused and counted; nothing non-finite downstream",
                [](SensorStreams& s) {
                  for (std::size_t k = 100; k < s.imu.size(); k += 200) s.imu[k].acc_b.x() = NAN;
                },
-               0.5, 5});
+               0.5, 5, ""});
   c.push_back({"black_frames",
                fmt::format("one black frame at {:.1f} s, five at {:.1f} s", 0.35 * T, 0.7 * T),
                "tracking is lost for those frames and recovers; keeps running",
@@ -148,13 +148,13 @@ std::vector<FaultCase> standardFaultCases(double T) {
                  editFrames(s, at(T, 0.35), at(T, 0.35) + secondsToNs(0.05), Edit::kBlack);
                  editFrames(s, at(T, 0.7), at(T, 0.7) + secondsToNs(0.25), Edit::kBlack);
                },
-               0.5, 0});
+               0.5, 0, ""});
   c.push_back({"blur_burst", fmt::format("10 frames (0.5 s) blurred (sigma about 4 px) from {:.1f} s", 0.45 * T),
                "fewer tracks during the burst; keeps running",
                [T](SensorStreams& s) {
                  editFrames(s, at(T, 0.45), at(T, 0.45) + secondsToNs(0.5), Edit::kBlur);
                },
-               0.5, 0});
+               0.5, 0, ""});
   for (int ms : {-20, 5, 10, 20}) {
     c.push_back({fmt::format("time_offset_{}ms", ms),
                  ms < 0 ? fmt::format("camera timestamps {} ms early against the IMU", -ms)
@@ -163,7 +163,7 @@ std::vector<FaultCase> standardFaultCases(double T) {
                  [ms](SensorStreams& s) {
                    for (auto& t : s.t_ns) t += static_cast<Timestamp>(ms) * 1000000;
                  },
-                 ms >= 20 ? 1.0 : 0.6, 0});
+                 ms >= 20 ? 1.0 : 0.6, 0, ""});
   }
   c.push_back({"shock_3g", fmt::format("a 3 g accelerometer spike for 10 ms at {:.1f} s", 0.5 * T),
                "keeps running; the estimate absorbs the spike without NaN",
@@ -173,7 +173,16 @@ std::vector<FaultCase> standardFaultCases(double T) {
                    if (x.t_ns >= a && x.t_ns < a + secondsToNs(0.01)) x.acc_b += Vec3(3 * 9.81, 0.0, 0.0);
                  }
                },
-               1.0, 0});
+               1.0, 0, ""});
+  c.push_back({"accel_bias_step", fmt::format("the accelerometer bias steps by 4 m/s^2 (x) at {:.1f} s", 0.5 * T),
+               "the bias runs away from the estimate: detected as divergence (guards) and re-initialised",
+               [T](SensorStreams& s) {
+                 const Timestamp a = at(T, 0.5);
+                 for (auto& x : s.imu) {
+                   if (x.t_ns >= a) x.acc_b.x() += 4.0;
+                 }
+               },
+               5.0, 0, "diverged", false});
   return c;
 }
 
@@ -283,13 +292,19 @@ void judgeFaultOutcome(const FaultCase& fault, FaultOutcome* o) {
   if (o->non_finite_outputs > 0)
     why.push_back(fmt::format("{} non-finite outputs", o->non_finite_outputs));
   if (!o->ate_m) {
-    why.push_back("no trajectory");
+    if (fault.needs_trajectory) why.push_back("no trajectory");
   } else if (*o->ate_m > fault.max_ate_m) {
     why.push_back(fmt::format("ATE {:.3f} m above {:.2f} m", *o->ate_m, fault.max_ate_m));
   }
   if (o->refused_inputs < fault.min_refused) {
     why.push_back(fmt::format("{} inputs refused, expected at least {}", o->refused_inputs,
                               fault.min_refused));
+  }
+  if (!fault.required_event.empty() &&
+      std::none_of(o->events.begin(), o->events.end(), [&](const std::string& e) {
+        return e.find(fault.required_event) != std::string::npos;
+      })) {
+    why.push_back(fmt::format("no event says '{}'", fault.required_event));
   }
   o->passed = why.empty();
   o->verdict.clear();

@@ -290,6 +290,16 @@ std::vector<Param> table(RunConfig& c) {
        "prior on the accelerometer bias after initialisation", true);
   real("init", "reinit_after_s", &pp.reinit_after_s, 0, 1e4, "s",
        "re-initialise after this long without usable features", true);
+
+  real("guards", "max_speed", &pp.max_speed, 0, 1e4, "m/s",
+       "an estimated speed above this is divergence: re-initialise", true);
+  real("guards", "max_gyro_bias", &pp.max_gyro_bias, 0, 100, "rad/s",
+       "an estimated gyroscope bias above this is divergence: re-initialise", true);
+  real("guards", "max_accel_bias", &pp.max_accel_bias, 0, 1000, "m/s^2",
+       "an estimated accelerometer bias above this is divergence: re-initialise", true);
+  real("guards", "max_vision_outlier_fraction", &pp.max_vision_outlier_fraction, 0, 1, "",
+       "more outliers than this fraction of a keyframe's landmarks, twice in a row, is "
+       "divergence: re-initialise", true);
   return t;
 }
 

@@ -155,6 +155,13 @@ KeyframeEstimate Estimator::addKeyframe(
   keyframe_times_.push_back(t_ns);
   pim_.reset(isam_->estimate<ImuBias>(B(j)));
   KeyframeEstimate e = estimate(j);
+  for (std::uint64_t id : added_for) {
+    const auto& f = isam_->factors().factors().at(*landmarks_.at(id).factor);
+    const auto* sv = dynamic_cast<const StructurelessVisionFactor*>(f.get());
+    if (!sv) continue;
+    if (sv->status() == TriangulationStatus::kValid) ++e.vision_inliers;
+    if (sv->status() == TriangulationStatus::kOutlier) ++e.vision_outliers;
+  }
   if (params_.max_keyframes > 0 &&
       keyframesInGraph() >= static_cast<std::size_t>(params_.max_keyframes)) {
     marginalizeAllButNewest();

@@ -243,7 +243,8 @@ AlignmentResult alignVisualInertial(const std::vector<WindowKeyframe>& window,
       MatX S = MatX::Zero(nz, nz);
       VecX s = VecX::Zero(nz);
       *used = 0;
-      for (const auto& [id, t] : tracks) {
+      for (const auto& track : tracks) {
+        const auto& t = track.second;  // a plain reference: lambdas below capture it
         if (t.frames.size() < 3) continue;
         // Parallax between the first and any other ray in frame 0.
         const auto ray = [&](std::size_t i) {

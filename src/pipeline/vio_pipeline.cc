@@ -1,6 +1,7 @@
 #include <mvio/pipeline/vio_pipeline.h>
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <unordered_map>
 
@@ -205,11 +206,42 @@ bool VioPipeline::tryInitialize(Timestamp t_ns, FrameOutput* out) {
   return done;
 }
 
+std::string VioPipeline::divergence(const KeyframeEstimate& e) {
+  const int seen = e.vision_inliers + e.vision_outliers;
+  if (seen >= 20 && e.vision_outliers > params_.max_vision_outlier_fraction * seen) {
+    if (++vision_rejected_keyframes_ >= 2) {
+      vision_rejected_keyframes_ = 0;
+      return fmt::format(
+          "{} of the {} landmarks seen are outliers against the estimate at two keyframes in a "
+          "row (guards.max_vision_outlier_fraction {})",
+          e.vision_outliers, seen, params_.max_vision_outlier_fraction);
+    }
+  } else {
+    vision_rejected_keyframes_ = 0;
+  }
+  const double speed = e.v_w.norm();
+  if (!std::isfinite(speed) || speed > params_.max_speed) {
+    return fmt::format("speed {:.1f} m/s above guards.max_speed {} m/s", speed, params_.max_speed);
+  }
+  const double bg = e.bias.gyro().cwiseAbs().maxCoeff();
+  if (!std::isfinite(bg) || bg > params_.max_gyro_bias) {
+    return fmt::format("gyroscope bias {:.3f} rad/s above guards.max_gyro_bias {} rad/s", bg,
+                       params_.max_gyro_bias);
+  }
+  const double ba = e.bias.acc().cwiseAbs().maxCoeff();
+  if (!std::isfinite(ba) || ba > params_.max_accel_bias) {
+    return fmt::format("accelerometer bias {:.3f} m/s^2 above guards.max_accel_bias {} m/s^2", ba,
+                       params_.max_accel_bias);
+  }
+  return {};
+}
+
 void VioPipeline::reset(const std::string& why, FrameOutput* out) {
   estimator_.reset();
   window_.clear();
   prev_alignment_.reset();
   ++reinitializations_;
+  vision_rejected_keyframes_ = 0;
   out->event = "re-initialising: " + why;
 }
 
@@ -297,6 +329,10 @@ FrameOutput VioPipeline::addFrame(Timestamp t_ns, const GrayImage& image) {
       return out;
     }
     out.backend_ms = msSince(start);
+    if (const std::string why = divergence(last_estimate_); !why.empty()) {
+      reset("diverged: " + why, &out);
+      return out;
+    }
   }
 
   out.initialized = true;

@@ -77,5 +77,33 @@ TEST(Faults, BlackFramesBlurAndAShockAreSurvived) {
   expectAsRequired(r);
 }
 
+// The divergence guards: with a speed limit below the sequence's speed (about 1.6 m/s) every
+// initialisation is caught at its next keyframes as divergence, reported, and the pipeline
+// re-initialises; it never hands out the estimate that broke the guard.
+TEST(Faults, AnEstimateBeyondAGuardIsReportedAsDivergenceAndReinitialised) {
+  FaultRunParams p = defaultFaultRunParams(kDuration);
+  p.pipeline.max_speed = 1.0;
+  const FaultOutcome r = runFaultCase(p, FaultCase{});
+  EXPECT_FALSE(r.crashed) << r.crash_message;
+  EXPECT_EQ(r.non_finite_outputs, 0);
+  EXPECT_GE(r.reinitializations, 1);
+  bool said = false;
+  for (const auto& e : r.events) said |= e.find("diverged: speed") != std::string::npos;
+  EXPECT_TRUE(said);
+}
+
+// A bias that runs away from the estimate (a 4 m/s^2 step, 300 sigma of the bias walk over
+// the sequence): the IMU drags the estimate off what the camera sees, the vision factors
+// turn into outliers, and the guard reports divergence and re-initialises instead of
+// handing out a trajectory tens of metres off.
+TEST(Faults, ABiasThatRunsAwayIsDetectedAsDivergence) {
+  const FaultCase c = standardCase("accel_bias_step");
+  const FaultOutcome r = runFaultCase(defaultFaultRunParams(kDuration), c);
+  EXPECT_FALSE(r.crashed) << r.crash_message;
+  EXPECT_EQ(r.non_finite_outputs, 0);
+  EXPECT_GE(r.reinitializations, 1);
+  EXPECT_TRUE(r.passed) << r.verdict;
+}
+
 }  // namespace
 }  // namespace mvio

@@ -36,6 +36,11 @@ struct FaultCase {
   /// many inputs must have been refused.
   double max_ate_m = 1.0;
   int min_refused = 0;
+  /// If not empty: one of the pipeline's events must contain this (e.g. "diverged").
+  std::string required_event;
+  /// A trajectory after the last re-initialisation is required (false where the fault may
+  /// leave the pipeline re-initialising until the end).
+  bool needs_trajectory = true;
 };
 
 struct FaultOutcome {

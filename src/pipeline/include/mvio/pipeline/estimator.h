@@ -82,6 +82,9 @@ struct KeyframeEstimate {
   Isam2Result update;
   double update_ms = 0.0;  ///< back-end time of this keyframe
   int vision_factors = 0;  ///< active structureless factors after the update
+  /// Of the landmarks this keyframe observed that have a factor: how many were valid at the
+  /// last linearisation and how many left out as outliers (reprojection error) by it.
+  int vision_inliers = 0, vision_outliers = 0;
   /// Keyframes in the graph after the update (bounded by EstimatorParams::max_keyframes).
   std::size_t keyframes_in_graph = 0;
 };

@@ -53,6 +53,15 @@ struct PipelineParams {
   double init_gyro_bias_sigma = 0.005;  ///< [rad/s]
   double init_accel_bias_sigma = 0.1;   ///< [m/s^2]
   double reinit_after_s = 2.0;  ///< without enough tracked features for this long: re-initialise
+  /// Divergence guards, checked at every keyframe: an estimate beyond any of these (or not
+  /// finite) is reported ("re-initialising: diverged: ...") and the pipeline re-initialises.
+  double max_speed = 50.0;       ///< [m/s]
+  double max_gyro_bias = 0.5;    ///< [rad/s] per axis
+  double max_accel_bias = 3.0;   ///< [m/s^2] per axis
+  /// ... or when, at two keyframes in a row, more than this fraction of the landmarks the
+  /// keyframe sees (at least 20) are outliers against the estimate: the IMU has pulled it
+  /// away from what the camera sees (e.g. a bias that jumped).
+  double max_vision_outlier_fraction = 0.5;
 };
 
 struct FrameOutput {
@@ -100,6 +109,8 @@ class VioPipeline {
                       const std::vector<NavState>& states, const std::vector<ImuBias>& biases,
                       FrameOutput* out);
   void reset(const std::string& why, FrameOutput* out);
+  /// Why the estimate has diverged (beyond a guard), or empty.
+  std::string divergence(const KeyframeEstimate& e);
   PreintegratedImu integrate(Timestamp from, Timestamp to, const ImuBias& bias) const;
   static std::vector<VisualObservation> observations(const frontend::FrameResult& f);
 
@@ -124,6 +135,7 @@ class VioPipeline {
   };
   std::optional<PrevAlignment> prev_alignment_;
   int reinitializations_ = 0;
+  int vision_rejected_keyframes_ = 0;  ///< consecutive keyframes over the outlier fraction
 };
 
 }  // namespace mvio
