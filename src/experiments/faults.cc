@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include <mvio/core/assert.h>
 #include <mvio/core/error.h>
 #include <mvio/eval/trajectory_eval.h>
 #include <mvio/sim/renderer.h>
@@ -82,18 +83,18 @@ FaultRunParams defaultFaultRunParams(double duration_s) {
 std::vector<FaultCase> standardFaultCases(double T) {
   using Edit = SensorStreams::ImageEdit;
   std::vector<FaultCase> c;
-  c.push_back({"none", "no fault (the reference)", "runs, initialises once", nullptr, 0.5, 0, ""});
+  c.push_back({"none", "no fault (the reference)", "runs, initialises once", nullptr, 0.5, 0, "", true, 0.0, 0});
   c.push_back({"imu_drop_single", "every 37th IMU sample dropped (single missing samples)",
                "keeps running; the held reading bridges each 10 ms hole",
                [](SensorStreams& s) { eraseImu(s, [](std::size_t k, auto&) { return k % 37 == 36; }); },
-               0.5, 0, ""});
+               0.5, 0, "", true, 0.0, 0});
   c.push_back({"imu_gap_0.5s", fmt::format("no IMU for 0.5 s from {:.1f} s", 0.5 * T),
                "keeps running (the gap is bridged by the last reading) or re-initialises; no NaN",
                [T](SensorStreams& s) {
                  const Timestamp a = at(T, 0.5), b = a + secondsToNs(0.5);
                  eraseImu(s, [&](std::size_t, const ImuSample& x) { return x.t_ns > a && x.t_ns < b; });
                },
-               1.0, 0, ""});
+               1.0, 0, "", true, 0.0, 1});
   c.push_back({"frames_dropped",
                fmt::format("every 5th frame dropped, and all frames for 1 s from {:.1f} s", 0.55 * T),
                "keeps running on the IMU through the hole",
@@ -101,7 +102,7 @@ std::vector<FaultCase> standardFaultCases(double T) {
                  const Timestamp a = at(T, 0.55), b = a + secondsToNs(1.0);
                  eraseFrames(s, [&](std::size_t k, Timestamp t) { return k % 5 == 4 || (t >= a && t < b); });
                },
-               0.5, 0, ""});
+               0.5, 0, "", true, 0.0, 0});
   c.push_back({"imu_duplicate_timestamps", "every 100th IMU sample sent twice",
                "the repeats are refused and counted; the run is unaffected",
                [](SensorStreams& s) {
@@ -112,35 +113,41 @@ std::vector<FaultCase> standardFaultCases(double T) {
                  }
                  s.imu = std::move(out);
                },
-               0.5, 10, ""});
+               0.5, 10, "", true, 0.0, 0});
   c.push_back({"imu_out_of_order", "pairs of IMU samples swapped every 250 samples",
                "the late sample of each pair is refused and counted",
                [](SensorStreams& s) {
                  for (std::size_t k = 249; k + 1 < s.imu.size(); k += 250) std::swap(s.imu[k], s.imu[k + 1]);
                },
-               0.5, 5, ""});
+               0.5, 5, "", true, 0.0, 0});
   c.push_back({"frames_out_of_order",
                fmt::format("two frames swapped at {:.1f} s and one frame sent twice at {:.1f} s",
                            0.3 * T, 0.6 * T),
                "the late and repeated frames are refused and counted",
                [T](SensorStreams& s) {
                  const auto idx = [&](double f) {
-                   return static_cast<std::size_t>(std::lower_bound(s.render_t_ns.begin(), s.render_t_ns.end(), at(T, f)) - s.render_t_ns.begin());
+                   const auto i = static_cast<std::size_t>(
+                       std::lower_bound(s.render_t_ns.begin(), s.render_t_ns.end(), at(T, f)) -
+                       s.render_t_ns.begin());
+                   MVIO_ASSERT(i + 1 < s.t_ns.size(), "no frame at {:.1f} s of {:.1f} s", f * T, T);
+                   return i;
                  };
                  const std::size_t a = idx(0.3), b = idx(0.6);
                  std::swap(s.t_ns[a], s.t_ns[a + 1]);
                  std::swap(s.render_t_ns[a], s.render_t_ns[a + 1]);
-                 s.t_ns.insert(s.t_ns.begin() + static_cast<std::ptrdiff_t>(b), s.t_ns[b]);
-                 s.render_t_ns.insert(s.render_t_ns.begin() + static_cast<std::ptrdiff_t>(b), s.render_t_ns[b]);
-                 s.edit.insert(s.edit.begin() + static_cast<std::ptrdiff_t>(b), s.edit[b]);
+                 std::swap(s.edit[a], s.edit[a + 1]);
+                 const auto pos = static_cast<std::ptrdiff_t>(b);
+                 s.t_ns.insert(s.t_ns.begin() + pos, s.t_ns[b]);
+                 s.render_t_ns.insert(s.render_t_ns.begin() + pos, s.render_t_ns[b]);
+                 s.edit.insert(s.edit.begin() + pos, s.edit[b]);
                },
-               0.5, 2, ""});
+               0.5, 2, "", true, 0.0, 0});
   c.push_back({"imu_nan", "one IMU sample with NaN readings in each second",
                "the NaN samples are refused and counted; nothing non-finite downstream",
                [](SensorStreams& s) {
                  for (std::size_t k = 100; k < s.imu.size(); k += 200) s.imu[k].acc_b.x() = NAN;
                },
-               0.5, 5, ""});
+               0.5, 5, "", true, 0.0, 0});
   c.push_back({"black_frames",
                fmt::format("one black frame at {:.1f} s, five at {:.1f} s", 0.35 * T, 0.7 * T),
                "tracking is lost for those frames and recovers; keeps running",
@@ -148,13 +155,13 @@ std::vector<FaultCase> standardFaultCases(double T) {
                  editFrames(s, at(T, 0.35), at(T, 0.35) + secondsToNs(0.05), Edit::kBlack);
                  editFrames(s, at(T, 0.7), at(T, 0.7) + secondsToNs(0.25), Edit::kBlack);
                },
-               0.5, 0, ""});
+               0.5, 0, "", true, 0.0, 0});
   c.push_back({"blur_burst", fmt::format("10 frames (0.5 s) blurred (sigma about 4 px) from {:.1f} s", 0.45 * T),
                "fewer tracks during the burst; keeps running",
                [T](SensorStreams& s) {
                  editFrames(s, at(T, 0.45), at(T, 0.45) + secondsToNs(0.5), Edit::kBlur);
                },
-               0.5, 0, ""});
+               0.5, 0, "", true, 0.0, 0});
   for (int ms : {-20, 5, 10, 20}) {
     c.push_back({fmt::format("time_offset_{}ms", ms),
                  ms < 0 ? fmt::format("camera timestamps {} ms early against the IMU", -ms)
@@ -163,7 +170,7 @@ std::vector<FaultCase> standardFaultCases(double T) {
                  [ms](SensorStreams& s) {
                    for (auto& t : s.t_ns) t += static_cast<Timestamp>(ms) * 1000000;
                  },
-                 ms >= 20 ? 1.0 : 0.6, 0, ""});
+                 ms >= 20 ? 1.0 : 0.6, 0, "", true, 0.0, 0});
   }
   c.push_back({"shock_3g", fmt::format("a 3 g accelerometer spike for 10 ms at {:.1f} s", 0.5 * T),
                "keeps running; the estimate absorbs the spike without NaN",
@@ -173,7 +180,7 @@ std::vector<FaultCase> standardFaultCases(double T) {
                    if (x.t_ns >= a && x.t_ns < a + secondsToNs(0.01)) x.acc_b += Vec3(3 * 9.81, 0.0, 0.0);
                  }
                },
-               1.0, 0, ""});
+               1.0, 0, "", true, 0.0, 0});
   c.push_back({"accel_bias_step", fmt::format("the accelerometer bias steps by 4 m/s^2 (x) at {:.1f} s", 0.5 * T),
                "the bias runs away from the estimate: detected as divergence (guards) and re-initialised",
                [T](SensorStreams& s) {
@@ -182,7 +189,7 @@ std::vector<FaultCase> standardFaultCases(double T) {
                    if (x.t_ns >= a) x.acc_b.x() += 4.0;
                  }
                },
-               5.0, 0, "diverged", false});
+               5.0, 0, "diverged", false, 0.5 * T});
   return c;
 }
 
@@ -242,6 +249,7 @@ FaultOutcome runFaultCase(const FaultRunParams& params, const FaultCase& fault) 
       }
       if (!f.event.empty()) {
         out.events.push_back(fmt::format("{:.2f} s: {}", nsToSeconds(f.t_ns), f.event));
+        out.event_t_s.push_back(nsToSeconds(f.t_ns));
       }
       if (vio.reinitializations() != reinits) {
         reinits = vio.reinitializations();
@@ -253,6 +261,7 @@ FaultOutcome runFaultCase(const FaultRunParams& params, const FaultCase& fault) 
         continue;
       }
       ++out.frames_estimated;
+      out.max_output_speed = std::max(out.max_output_speed, f.v_w.norm());
       if (!out.initialized_after_s) out.initialized_after_s = nsToSeconds(f.t_ns);
       TrajectoryState st;
       st.t_ns = f.t_ns;
@@ -276,9 +285,13 @@ FaultOutcome runFaultCase(const FaultRunParams& params, const FaultCase& fault) 
     eval::EvalOptions eo;
     eo.alignment = eval::Alignment::kSe3;
     eo.segment_lengths_m = {1.0};
-    const eval::EvalResult r = eval::evaluate(estimate, gt, eo);
-    out.ate_m = r.ate_m.rmse;
-    out.distance_m = r.distance_m;
+    try {
+      const eval::EvalResult r = eval::evaluate(estimate, gt, eo);
+      out.ate_m = r.ate_m.rmse;
+      out.distance_m = r.distance_m;
+    } catch (const InputError&) {
+      // Fewer than 2 estimates inside the ground truth's span: no ATE, judged below.
+    }
   }
   out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
@@ -300,11 +313,22 @@ void judgeFaultOutcome(const FaultCase& fault, FaultOutcome* o) {
     why.push_back(fmt::format("{} inputs refused, expected at least {}", o->refused_inputs,
                               fault.min_refused));
   }
-  if (!fault.required_event.empty() &&
-      std::none_of(o->events.begin(), o->events.end(), [&](const std::string& e) {
-        return e.find(fault.required_event) != std::string::npos;
-      })) {
-    why.push_back(fmt::format("no event says '{}'", fault.required_event));
+  bool required_seen = false, false_alarm = false;
+  for (std::size_t k = 0; k < o->events.size(); ++k) {
+    const bool diverged = o->events[k].find("diverged") != std::string::npos;
+    const bool required = !fault.required_event.empty() &&
+                          o->events[k].find(fault.required_event) != std::string::npos;
+    if (required && o->event_t_s[k] >= fault.event_after_s) required_seen = true;
+    if (diverged && !(required && o->event_t_s[k] >= fault.event_after_s)) false_alarm = true;
+  }
+  if (!fault.required_event.empty() && !required_seen) {
+    why.push_back(fmt::format("no event after {:.1f} s says '{}'", fault.event_after_s,
+                              fault.required_event));
+  }
+  if (false_alarm) why.push_back("a divergence was reported where none was expected");
+  if (fault.max_reinitializations >= 0 && o->reinitializations > fault.max_reinitializations) {
+    why.push_back(fmt::format("{} re-initialisations, expected at most {}", o->reinitializations,
+                              fault.max_reinitializations));
   }
   o->passed = why.empty();
   o->verdict.clear();

@@ -1,7 +1,6 @@
 #include <algorithm>
 #include <cmath>
 #include <unordered_set>
-#include <unordered_set>
 
 #include <fmt/format.h>
 #include <Eigen/Cholesky>
@@ -576,13 +575,15 @@ MatX Isam2::jointMarginalCovariance(const std::vector<Key>& keys) const {
                 keyToString(key), keyToString(keys.front()));
     root = top;
   }
-  // Cliques in an order where each comes after its parent: collect each path bottom-up,
-  // then sort by depth.
+  // Cliques in an order where every clique comes before its ancestors (children first, so
+  // that R^T is lower triangular): collect each path bottom-up with its depth, then sort by
+  // decreasing depth.
   std::vector<std::pair<int, const Clique*>> cliques;
   for (Key key : keys) {
-    for (const Clique* c = clique_of_.at(key); c && on_path.insert(c).second; c = c->parent) {
-      int depth = 0;
-      for (const Clique* a = c->parent; a; a = a->parent) ++depth;
+    const Clique* start = clique_of_.at(key);
+    int depth = 0;
+    for (const Clique* a = start->parent; a; a = a->parent) ++depth;
+    for (const Clique* c = start; c && on_path.insert(c).second; c = c->parent, --depth) {
       cliques.emplace_back(depth, c);
     }
   }
@@ -730,7 +731,8 @@ static bool eliminate(const EliminationInput& in, Isam2::Elimination* out, std::
       const int later = df - o - d;  // the block's later frontals
       c.S.resize(d, later + rest);
       c.S.leftCols(later) = U.block(o, o + d, d, later);
-      c.S.rightCols(rest) = S_all.middleRows(o, d);
+      // (No block of an empty S_all: its data pointer is null, and offsetting it is undefined.)
+      if (rest > 0) c.S.rightCols(rest) = S_all.middleRows(o, d);
       c.d = d_all.segment(o, d);
       for (std::size_t p = static_cast<std::size_t>(a) + 1; p < keys.size(); ++p) {
         c.parents.push_back(keys[p]);

@@ -152,6 +152,9 @@ std::vector<Param> table(RunConfig& c) {
        "a landmark whose largest reprojection error exceeds this is left out", true);
   real("vision", "min_parallax_deg", &e.triangulation.min_parallax_deg, 0, 90, "deg",
        "smallest angle between the bearings of a landmark before it is used");
+  real("vision", "two_view_min_parallax_deg", &e.two_view_min_parallax_deg, 0, 90, "deg",
+       "the least parallax of a landmark seen from only two keyframes (two-view points of "
+       "little parallax make the estimate overconfident)");
   real("vision", "max_landmark_distance", &e.triangulation.max_distance, 0, 1e6, "m",
        "landmarks farther than this from their first camera are left out", true);
   integer("vision", "min_observations", &e.min_observations, 2, 1000, "keyframes",

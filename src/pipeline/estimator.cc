@@ -2,6 +2,7 @@
 #include <chrono>
 #include <optional>
 
+#include <Eigen/Cholesky>
 #include <fmt/format.h>
 
 #include <mvio/core/error.h>
@@ -117,16 +118,19 @@ KeyframeEstimate Estimator::addKeyframe(
     l.xy.push_back(o.xy);
     if (l.poses.size() < static_cast<std::size_t>(params_.min_observations)) continue;
     if (l.factor) remove.push_back(*l.factor);
-    if (params_.max_observations > 0 &&
-        l.poses.size() > static_cast<std::size_t>(params_.max_observations)) {
-      const auto first = static_cast<std::ptrdiff_t>(l.poses.size()) - params_.max_observations;
-      g.emplace<StructurelessVisionFactor>(std::vector<Key>(l.poses.begin() + first, l.poses.end()),
-                                           std::vector<Vec2>(l.xy.begin() + first, l.xy.end()),
-                                           sigma, params_.T_b_c, params_.triangulation);
-    } else {
-      g.emplace<StructurelessVisionFactor>(l.poses, l.xy, sigma, params_.T_b_c,
-                                           params_.triangulation);
+    const std::size_t views =
+        params_.max_observations > 0
+            ? std::min(l.poses.size(), static_cast<std::size_t>(params_.max_observations))
+            : l.poses.size();
+    TriangulationOptions options = params_.triangulation;
+    if (views == 2) {
+      options.min_parallax_deg =
+          std::max(options.min_parallax_deg, params_.two_view_min_parallax_deg);
     }
+    const auto first = static_cast<std::ptrdiff_t>(l.poses.size() - views);
+    g.emplace<StructurelessVisionFactor>(std::vector<Key>(l.poses.begin() + first, l.poses.end()),
+                                         std::vector<Vec2>(l.xy.begin() + first, l.xy.end()),
+                                         sigma, params_.T_b_c, options);
     added_for.push_back(o.landmark);
   }
   const Isam2Result r = isam_->update(g, values, remove);
@@ -176,20 +180,22 @@ KeyframeEstimate Estimator::addKeyframe(
 
 void Estimator::marginalizeAllButNewest() {
   const std::size_t j = keyframe_times_.size() - 1;
+  std::vector<KeyframeEstimate> done;  // appended only once the restart has succeeded
   for (std::size_t i = first_in_graph_; i < j; ++i) {
     KeyframeEstimate e = estimate(i);
     e.update = {};
-    marginalized_.push_back(std::move(e));
+    done.push_back(std::move(e));
   }
   // The joint marginal of (T_j, v_j, b_j) in the tangent order [dphi, dp, dv, db_g, db_a]
-  // of StatePriorFactor, at the linearisation point; the prior's mean is the estimate.
+  // of StatePriorFactor, at the linearisation point; the prior's mean is the estimate (the
+  // two differ by the last Delta, small after the extra steps).
   const MatX cov = isam_->jointMarginalCovariance({X(j), V(j), B(j)});
   const Mat15 sym = 0.5 * (cov + cov.transpose());
-  if (!sym.allFinite() || sym.ldlt().info() != Eigen::Success || sym.diagonal().minCoeff() <= 0) {
+  if (!sym.allFinite() || Eigen::LLT<Mat15>(sym).info() != Eigen::Success) {
     throw InputError("Estimator::addKeyframe", 0, "",
                      fmt::format("bounded memory: the marginal covariance of keyframe {} is not "
-                                 "positive definite; keeping the whole graph is not possible "
-                                 "either",
+                                 "positive definite; the keyframe was added and the graph kept "
+                                 "whole",
                                  j));
   }
   const Pose3 T = isam_->estimate<Pose3>(X(j));
@@ -205,24 +211,27 @@ void Estimator::marginalizeAllButNewest() {
   const Isam2Result r = fresh->update(g, values);
   if (!r.ok()) {
     throw InputError("Estimator::addKeyframe", 0, "",
-                     fmt::format("bounded memory: restarting from keyframe {} failed: {}", j,
-                                 r.message));
+                     fmt::format("bounded memory: restarting from keyframe {} failed: {}; the "
+                                 "keyframe was added and the graph kept whole",
+                                 j, r.message));
   }
   isam_ = std::move(fresh);
+  for (auto& e : done) marginalized_.push_back(std::move(e));
   first_in_graph_ = j;
   ++marginalizations_;
-  // Landmarks seen at keyframe j keep that observation (a later keyframe gives them a factor
-  // again); the others are done with.
+  // A landmark whose observation at keyframe j has not entered a factor yet keeps it (a
+  // later keyframe gives it a factor); one whose observation is in a factor is already in
+  // the marginal, and reusing the observation would count it twice: it is done with, as are
+  // the landmarks not seen at j.
   active_vision_factors_ = 0;
   for (auto it = landmarks_.begin(); it != landmarks_.end();) {
     Landmark& l = it->second;
-    if (l.poses.empty() || l.poses.back() != X(j)) {
+    if (l.poses.empty() || l.poses.back() != X(j) || l.factor) {
       it = landmarks_.erase(it);
       continue;
     }
     l.poses.erase(l.poses.begin(), l.poses.end() - 1);
     l.xy.erase(l.xy.begin(), l.xy.end() - 1);
-    l.factor.reset();
     ++it;
   }
 }

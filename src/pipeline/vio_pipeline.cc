@@ -212,8 +212,9 @@ std::string VioPipeline::divergence(const KeyframeEstimate& e) {
     if (++vision_rejected_keyframes_ >= 2) {
       vision_rejected_keyframes_ = 0;
       return fmt::format(
-          "{} of the {} landmarks seen are outliers against the estimate at two keyframes in a "
-          "row (guards.max_vision_outlier_fraction {})",
+          "{} of the {} landmarks seen are outliers at the last linearisation (the IMU "
+          "prediction or the estimate) at two keyframes in a row "
+          "(guards.max_vision_outlier_fraction {})",
           e.vision_outliers, seen, params_.max_vision_outlier_fraction);
     }
   } else {
@@ -312,6 +313,11 @@ FrameOutput VioPipeline::addFrame(Timestamp t_ns, const GrayImage& image) {
         nsToSeconds(t_ns - window_.back().t_ns) >= params_.init_keyframe_interval_s) {
       window_.push_back(pk);
       if (!tryInitialize(t_ns, &out)) return out;
+      // The initial estimate answers to the guards too.
+      if (const std::string why = divergence(last_estimate_); !why.empty()) {
+        reset("diverged at initialisation: " + why, &out);
+        return out;
+      }
     } else {
       return out;
     }

@@ -228,8 +228,10 @@ TEST(Isam2, JointMarginalCovarianceEqualsTheBlocksOfTheInverseInformation) {
     }
     const MatX got = isam.jointMarginalCovariance(keys);
     EXPECT_LT((got - expected).norm(), 1e-8 * expected.norm()) << keyToString(keys.front());
-    // The cross-covariances are not negligible, so a block-diagonal answer would fail.
-    EXPECT_GT(expected.block(0, 6, 6, 3).norm(), 1e-3 * expected.norm());
+    // The cross-covariance of the first two variables is not negligible, so a
+    // block-diagonal answer would fail.
+    const int d0 = static_cast<int>(theta.dim(keys[0])), d1 = static_cast<int>(theta.dim(keys[1]));
+    EXPECT_GT(expected.block(0, d0, d0, d1).norm(), 1e-3 * expected.norm());
   }
 }
 

@@ -26,9 +26,11 @@ FaultCase composed(const std::vector<std::string>& names) {
   for (const auto& n : names) parts.push_back(standardCase(n));
   all.name = "composed";
   all.max_ate_m = 1e9;
+  all.max_reinitializations = 0;
   for (const auto& p : parts) {
     all.max_ate_m = std::min(all.max_ate_m, p.max_ate_m);
     all.min_refused += p.min_refused;
+    all.max_reinitializations = std::max(all.max_reinitializations, p.max_reinitializations);
   }
   all.apply = [parts](SensorStreams& s) {
     for (const auto& p : parts) p.apply(s);
@@ -88,8 +90,10 @@ TEST(Faults, AnEstimateBeyondAGuardIsReportedAsDivergenceAndReinitialised) {
   EXPECT_EQ(r.non_finite_outputs, 0);
   EXPECT_GE(r.reinitializations, 1);
   bool said = false;
-  for (const auto& e : r.events) said |= e.find("diverged: speed") != std::string::npos;
+  for (const auto& e : r.events) said |= e.find("diverged") != std::string::npos;
   EXPECT_TRUE(said);
+  // The estimate that broke the guard is withheld, at initialisation and after.
+  EXPECT_LE(r.max_output_speed, 1.0);
 }
 
 // A bias that runs away from the estimate (a 4 m/s^2 step, 300 sigma of the bias walk over

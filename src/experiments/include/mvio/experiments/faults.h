@@ -36,11 +36,16 @@ struct FaultCase {
   /// many inputs must have been refused.
   double max_ate_m = 1.0;
   int min_refused = 0;
-  /// If not empty: one of the pipeline's events must contain this (e.g. "diverged").
+  /// If not empty: one of the pipeline's events at or after `event_after_s` must contain
+  /// this (e.g. "diverged" after the fault's onset).
   std::string required_event;
   /// A trajectory after the last re-initialisation is required (false where the fault may
   /// leave the pipeline re-initialising until the end).
   bool needs_trajectory = true;
+  double event_after_s = 0.0;
+  /// At most this many re-initialisations (-1: any), and no "diverged" event unless
+  /// required: a false alarm fails the case.
+  int max_reinitializations = -1;
 };
 
 struct FaultOutcome {
@@ -54,6 +59,8 @@ struct FaultOutcome {
   std::vector<std::string> refused_messages;  ///< the first few
   int reinitializations = 0;
   std::vector<std::string> events;  ///< the pipeline's events ("initialised ...", ...)
+  std::vector<double> event_t_s;     ///< their times
+  double max_output_speed = 0.0;     ///< the largest estimated speed handed out [m/s]
   std::optional<double> initialized_after_s;
   std::optional<double> ate_m;  ///< SE(3)-aligned, frames after the last re-initialisation
   double distance_m = 0.0;

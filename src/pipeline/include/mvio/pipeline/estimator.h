@@ -40,6 +40,11 @@ struct EstimatorParams {
   TriangulationOptions triangulation;
   /// A landmark gets a structureless factor once it is seen from this many keyframes.
   int min_observations = 2;
+  /// The least parallax of a landmark seen from exactly two keyframes [deg] (at least
+  /// triangulation.min_parallax_deg): a two-view point of little parallax is poorly
+  /// triangulated and its linearisation overconfident (on the simulated Monte Carlo, the
+  /// first keyframe's NEES read 6.7 for 6 with 1 deg).
+  double two_view_min_parallax_deg = 1.0;
   /// A landmark's factor uses at most its this many latest observations (0: all). Long
   /// tracks otherwise tie every keyframe they span into each update.
   int max_observations = 0;

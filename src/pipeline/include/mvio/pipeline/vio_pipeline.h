@@ -59,8 +59,9 @@ struct PipelineParams {
   double max_gyro_bias = 0.5;    ///< [rad/s] per axis
   double max_accel_bias = 3.0;   ///< [m/s^2] per axis
   /// ... or when, at two keyframes in a row, more than this fraction of the landmarks the
-  /// keyframe sees (at least 20) are outliers against the estimate: the IMU has pulled it
-  /// away from what the camera sees (e.g. a bias that jumped).
+  /// keyframe sees (at least 20) are outliers at their factors' last linearisation (the IMU
+  /// prediction of the new state, or its estimate once relinearised): the IMU has pulled the
+  /// state away from what the camera sees (e.g. a bias that jumped).
   double max_vision_outlier_fraction = 0.5;
 };
 
