@@ -36,8 +36,13 @@ PreintegrationMonteCarlo preintegrationMonteCarlo(const ImuParams& imu, const Ve
     EulerPreintegratedImu e(imu);
     PreintegratedImu m(imu);
     for (int k = 0; k < steps; ++k) {
-      const Vec3 nw = sg * Vec3(n01(rng), n01(rng), n01(rng));
-      const Vec3 na = sa * Vec3(n01(rng), n01(rng), n01(rng));
+      // z, y, x (as g++ evaluated the unsequenced arguments): the same with every compiler.
+      const auto randn3 = [&] {
+        const double z = n01(rng), y = n01(rng), x = n01(rng);
+        return Vec3(x, y, z);
+      };
+      const Vec3 nw = sg * randn3();
+      const Vec3 na = sa * randn3();
       e.integrate(w + nw, a + na, dt);
       m.integrate(w + nw, a + na, dt);
     }

@@ -30,7 +30,10 @@ std::pair<NavState, ImuBias> samplePriorMean(const sim::VioScenario& sc, const E
   std::mt19937_64 rng(sc.params.seed * 0x9E3779B97F4A7C15ULL + 0x51ED);
   std::normal_distribution<double> n01;
   const auto draw = [&](double sigma) {
-    return Vec3(sigma * n01(rng), sigma * n01(rng), sigma * n01(rng));
+    // Drawn in a fixed order (z, y, x: what g++ did with the unsequenced arguments before), so
+    // that every compiler makes the same draws.
+    const double nz = n01(rng), ny = n01(rng), nx = n01(rng);
+    return Vec3(sigma * nx, sigma * ny, sigma * nz);
   };
   Vec9 d;
   d << draw(p.prior_rotation_sigma), draw(p.prior_position_sigma), draw(p.prior_velocity_sigma);

@@ -79,7 +79,10 @@ VioScenario makeVioScenario(const VioScenarioParams& p) {
       if (last_frame[l] != frame_index - 1) track[l] = next_track++;
       last_frame[l] = frame_index;
       ob.track = track[l];
-      ob.uv += p.pixel_sigma * Vec2(n01(rng), n01(rng));
+      // In a fixed order (v, then u: as g++ evaluated the arguments), the same with every
+      // compiler.
+      const double nv = n01(rng), nu = n01(rng);
+      ob.uv += p.pixel_sigma * Vec2(nu, nv);
       ob.xy = Vec2((ob.uv.x() - p.cx) / p.focal, (ob.uv.y() - p.cy) / p.focal);
       f.observations.push_back(ob);
     }

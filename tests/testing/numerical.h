@@ -66,7 +66,12 @@ class Random {
     return std::uniform_real_distribution<double>(lo, hi)(rng_);
   }
   double normal() { return n01_(rng_); }
-  Vec3 normal3(double sigma = 1.0) { return sigma * Vec3(normal(), normal(), normal()); }
+  /// z, y, x drawn in this order (as g++ evaluated the unsequenced arguments before): the
+  /// same draws with every compiler.
+  Vec3 normal3(double sigma = 1.0) {
+    const double z = normal(), y = normal(), x = normal();
+    return sigma * Vec3(x, y, z);
+  }
   Vec3 unitVector() { return normal3().normalized(); }
   /// A rotation of angle in [lo, hi] about a random axis.
   SO3 rotation(double lo = 0.0, double hi = M_PI) {
