@@ -14,30 +14,6 @@
 namespace mvio {
 namespace {
 
-// Three passes of a (2r+1)-wide box filter along rows then columns: close to a Gaussian of
-// sigma = r (a strong motion or focus blur at r = 4).
-GrayImage blurred(const GrayImage& in, int r) {
-  GrayImage img = in;
-  std::vector<int> line;
-  const auto pass = [&](int n, int stride, int count, int step) {
-    for (int c = 0; c < count; ++c) {
-      std::uint8_t* px = img.pixels.data() + static_cast<std::ptrdiff_t>(c) * step;
-      line.assign(static_cast<std::size_t>(n), 0);
-      for (int i = 0; i < n; ++i) line[static_cast<std::size_t>(i)] = px[i * stride];
-      for (int i = 0; i < n; ++i) {
-        int sum = 0;
-        for (int d = -r; d <= r; ++d) sum += line[static_cast<std::size_t>(std::clamp(i + d, 0, n - 1))];
-        px[i * stride] = static_cast<std::uint8_t>(sum / (2 * r + 1));
-      }
-    }
-  };
-  for (int k = 0; k < 3; ++k) {
-    pass(img.width, 1, img.height, img.width);   // rows
-    pass(img.height, img.width, img.width, 1);   // columns
-  }
-  return img;
-}
-
 bool finiteOutput(const FrameOutput& f) {
   if (!f.T_w_b.rotation().matrix().allFinite() || !f.T_w_b.translation().allFinite()) return false;
   if (!f.v_w.allFinite() || !f.bias.vector().allFinite()) return false;
@@ -156,7 +132,7 @@ std::vector<FaultCase> standardFaultCases(double T) {
                  editFrames(s, at(T, 0.7), at(T, 0.7) + secondsToNs(0.25), Edit::kBlack);
                },
                0.5, 0, "", true, 0.0, 0});
-  c.push_back({"blur_burst", fmt::format("10 frames (0.5 s) blurred (sigma about 4 px) from {:.1f} s", 0.45 * T),
+  c.push_back({"blur_burst", fmt::format("10 frames (0.5 s) blurred (Gaussian, sigma 4 px) from {:.1f} s", 0.45 * T),
                "fewer tracks during the burst; keeps running",
                [T](SensorStreams& s) {
                  editFrames(s, at(T, 0.45), at(T, 0.45) + secondsToNs(0.5), Edit::kBlur);
@@ -205,6 +181,10 @@ FaultOutcome runFaultCase(const FaultRunParams& params, const FaultCase& fault) 
   pp.estimator.imu = params.scenario.imu;
   const sim::Scene scene(sim::sceneParamsFor(params.scenario));
   const sim::Renderer renderer(*camera, sim::RenderOptions());
+  // Blurred frames: the renderer's own point-spread function, strong (a motion or focus blur).
+  sim::RenderOptions blur_options;
+  blur_options.blur_sigma = 4.0;
+  const sim::Renderer blurring_renderer(*camera, blur_options);
 
   SensorStreams s;
   s.imu = sc.imu.samples;
@@ -232,12 +212,13 @@ FaultOutcome runFaultCase(const FaultRunParams& params, const FaultCase& fault) 
           refuse(e);
         }
       }
-      GrayImage img = renderer.render(scene, sim::cameraPose(sc, s.render_t_ns[i]),
-                                      sim::frameNoiseSeed(params.scenario.seed, static_cast<std::int64_t>(i)));
+      const bool blur = s.edit[i] == SensorStreams::ImageEdit::kBlur;
+      GrayImage img = (blur ? blurring_renderer : renderer)
+                          .render(scene, sim::cameraPose(sc, s.render_t_ns[i]),
+                                  sim::frameNoiseSeed(params.scenario.seed,
+                                                      static_cast<std::int64_t>(i)));
       if (s.edit[i] == SensorStreams::ImageEdit::kBlack) {
         std::fill(img.pixels.begin(), img.pixels.end(), std::uint8_t{0});
-      } else if (s.edit[i] == SensorStreams::ImageEdit::kBlur) {
-        img = blurred(img, 4);
       }
       ++out.frames;
       FrameOutput f;

@@ -563,32 +563,28 @@ MatX Isam2::jointMarginalCovariance(const std::vector<Key>& keys) const {
   // recursion of joint covariances from the root down loses about a factor 1.3 of accuracy
   // per clique.)
   MVIO_ASSERT(!keys.empty(), "jointMarginalCovariance of no variable");
-  std::vector<const Conditional*> conds;
+  // Cliques in an order where every clique comes before its ancestors (children first, so
+  // that R^T is lower triangular): collect each path bottom-up with its depth (one walk to
+  // the root gives both the depth and the tree), then sort by decreasing depth.
+  std::vector<std::pair<int, const Clique*>> cliques;
   std::unordered_set<const Clique*> on_path;
-  Clique* root = nullptr;
+  const Clique* root = nullptr;
   for (Key key : keys) {
     auto it = clique_of_.find(key);
     MVIO_ASSERT(it != clique_of_.end(), "no variable {}", keyToString(key));
-    Clique* top = it->second;
-    while (top->parent) top = top->parent;
+    const Clique* top = it->second;
+    int depth = 0;
+    for (; top->parent; top = top->parent) ++depth;
     MVIO_ASSERT(!root || root == top, "{} is in another tree than {}: they are independent",
                 keyToString(key), keyToString(keys.front()));
     root = top;
-  }
-  // Cliques in an order where every clique comes before its ancestors (children first, so
-  // that R^T is lower triangular): collect each path bottom-up with its depth, then sort by
-  // decreasing depth.
-  std::vector<std::pair<int, const Clique*>> cliques;
-  for (Key key : keys) {
-    const Clique* start = clique_of_.at(key);
-    int depth = 0;
-    for (const Clique* a = start->parent; a; a = a->parent) ++depth;
-    for (const Clique* c = start; c && on_path.insert(c).second; c = c->parent, --depth) {
+    for (const Clique* c = it->second; c && on_path.insert(c).second; c = c->parent, --depth) {
       cliques.emplace_back(depth, c);
     }
   }
   std::stable_sort(cliques.begin(), cliques.end(),
                    [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::vector<const Conditional*> conds;
   for (const auto& [depth, c] : cliques) {
     for (const auto& cond : c->conditionals) conds.push_back(&cond);
   }

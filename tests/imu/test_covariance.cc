@@ -11,6 +11,22 @@
 namespace mvio {
 namespace {
 
+// Each 3x3 block of `sample` against `predicted`, on the block's own scale (so that an error
+// in a small block cannot hide behind the large ones).
+template <int N>
+void expectBlocksNear(const Eigen::Matrix<double, N, N>& sample,
+                      const Eigen::Matrix<double, N, N>& predicted, double tolerance) {
+  for (int bi = 0; bi < N / 3; ++bi) {
+    for (int bj = 0; bj <= bi; ++bj) {
+      const Mat3 S = sample.template block<3, 3>(3 * bi, 3 * bj);
+      const Mat3 P = predicted.template block<3, 3>(3 * bi, 3 * bj);
+      const double scale = std::sqrt(predicted.template block<3, 3>(3 * bi, 3 * bi).norm() *
+                                     predicted.template block<3, 3>(3 * bj, 3 * bj).norm());
+      EXPECT_LT((S - P).norm() / scale, tolerance) << "block (" << bi << ", " << bj << ")";
+    }
+  }
+}
+
 TEST(PreintegrationCovariance, MatchesMonteCarloOnTheCircleTrajectory) {
   sim::ImuSimOptions o;
   o.rate_hz = 200.0;
@@ -51,15 +67,7 @@ TEST(PreintegrationCovariance, MatchesMonteCarloOnTheCircleTrajectory) {
   EXPECT_LT(rel, 0.05);
   // The whole matrix is dominated by the velocity and position blocks; check each block on
   // its own scale too, so that an error in the rotation part cannot hide.
-  for (int bi = 0; bi < 3; ++bi) {
-    for (int bj = 0; bj <= bi; ++bj) {
-      const Mat3 S = sample.block<3, 3>(3 * bi, 3 * bj);
-      const Mat3 P = predicted.block<3, 3>(3 * bi, 3 * bj);
-      const double scale = std::sqrt(predicted.block<3, 3>(3 * bi, 3 * bi).norm() *
-                                     predicted.block<3, 3>(3 * bj, 3 * bj).norm());
-      EXPECT_LT((S - P).norm() / scale, 0.05) << "block (" << bi << ", " << bj << ")";
-    }
-  }
+  expectBlocksNear(sample, predicted, 0.05);
   // The cross-covariances are not negligible here: the test would catch a propagation that
   // dropped them.
   const double rv_scale =
@@ -114,15 +122,7 @@ TEST(PreintegrationCovariance, CombinedCovarianceWithAWalkingBiasMatchesMonteCar
   const Mat15 predicted = truth.combinedCovariance();
 
   // Each 3x3 block on its own scale (blocks: rotation, velocity, position, b_g, b_a).
-  for (int bi = 0; bi < 5; ++bi) {
-    for (int bj = 0; bj <= bi; ++bj) {
-      const Mat3 S = sample.block<3, 3>(3 * bi, 3 * bj);
-      const Mat3 P = predicted.block<3, 3>(3 * bi, 3 * bj);
-      const double scale = std::sqrt(predicted.block<3, 3>(3 * bi, 3 * bi).norm() *
-                                     predicted.block<3, 3>(3 * bj, 3 * bj).norm());
-      EXPECT_LT((S - P).norm() / scale, 0.05) << "block (" << bi << ", " << bj << ")";
-    }
-  }
+  expectBlocksNear(sample, predicted, 0.05);
   // What the test guards: the walk's share of the 9x9 block and the cross-covariance with
   // the bias change are both large here.
   const Mat9 noise_only = truth.covariance();
