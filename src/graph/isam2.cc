@@ -19,7 +19,7 @@ namespace mvio {
 struct Isam2::HessianFactor {
   std::vector<Key> keys;
   std::vector<int> dims;
-  MatX H;
+  MatX H;  ///< only its lower triangle is read (a marginal's strict upper one is stale)
   VecX g;
 };
 
@@ -59,19 +59,40 @@ using Clique = Isam2::Clique;
 double infNorm(const VecX& v) { return v.size() ? v.cwiseAbs().maxCoeff() : 0.0; }
 
 // Adds `f` into the dense system (H, g) whose blocks are at `offset` of each key.
-void scatter(const HessianFactor& f, const std::unordered_map<Key, int>& offset, MatX* H, VecX* g) {
-  std::vector<int> fo(f.keys.size());
+// Adds a factor into the lower triangle of H (block rows at or below block columns) and g:
+// elimination reads only the lower triangle. The offsets are looked up once per key, and the
+// common 6x6 (pose) blocks are added at a fixed size: a structureless factor over n poses
+// has n^2 of them, and the top's factors are scattered again at every update.
+void scatterLower(const HessianFactor& f, const std::unordered_map<Key, int>& offset, MatX* H,
+                  VecX* g) {
+  const std::size_t n = f.keys.size();
+  std::vector<int> fo(n), ho(n);
   int acc = 0;
-  for (std::size_t a = 0; a < f.keys.size(); ++a) {
+  for (std::size_t a = 0; a < n; ++a) {
     fo[a] = acc;
     acc += f.dims[a];
+    ho[a] = offset.at(f.keys[a]);
   }
-  for (std::size_t a = 0; a < f.keys.size(); ++a) {
-    const int oa = offset.at(f.keys[a]);
-    g->segment(oa, f.dims[a]) += f.g.segment(fo[a], f.dims[a]);
-    for (std::size_t b = 0; b < f.keys.size(); ++b) {
-      H->block(oa, offset.at(f.keys[b]), f.dims[a], f.dims[b]) +=
-          f.H.block(fo[a], fo[b], f.dims[a], f.dims[b]);
+  for (std::size_t a = 0; a < n; ++a) {
+    const int da = f.dims[a];
+    g->segment(ho[a], da) += f.g.segment(fo[a], da);
+    for (std::size_t b = 0; b < n; ++b) {
+      if (ho[b] > ho[a]) continue;  // the upper triangle of H
+      const int db = f.dims[b];
+      // f.H holds its lower triangle: the block (a, b) is there or the transpose of (b, a).
+      const bool lower = fo[a] >= fo[b];
+      const int r = lower ? fo[a] : fo[b], c = lower ? fo[b] : fo[a];
+      if (da == 6 && db == 6) {
+        if (lower) {
+          H->block<6, 6>(ho[a], ho[b]) += f.H.block<6, 6>(r, c);
+        } else {
+          H->block<6, 6>(ho[a], ho[b]) += f.H.block<6, 6>(r, c).transpose();
+        }
+      } else if (lower) {
+        H->block(ho[a], ho[b], da, db) += f.H.block(r, c, da, db);
+      } else {
+        H->block(ho[a], ho[b], da, db) += f.H.block(r, c, db, da).transpose();
+      }
     }
   }
 }
@@ -674,7 +695,7 @@ static bool eliminate(const EliminationInput& in, Isam2::Elimination* out, std::
     MatX H = MatX::Zero(total, total);
     VecX g = VecX::Zero(total);
     for (int j = i; j < i + m; ++j) {
-      for (const auto& f : buckets[j]) scatter(*f, offset, &H, &g);
+      for (const auto& f : buckets[j]) scatterLower(*f, offset, &H, &g);
       buckets[j].clear();
     }
     const int df = m < static_cast<int>(keys.size()) ? offset.at(keys[m]) : total;
@@ -713,7 +734,8 @@ static bool eliminate(const EliminationInput& in, Isam2::Elimination* out, std::
     // (An empty right-hand side is skipped: Eigen's triangular solve would bind a reference
     // to its null data.)
     const MatX S_all =
-        rest > 0 ? MatX(llt.matrixL().solve(H.topRightCorner(df, rest))) : MatX(df, 0);
+        rest > 0 ? MatX(llt.matrixL().solve(H.bottomLeftCorner(rest, df).transpose()))
+                 : MatX(df, 0);
     const VecX d_all = llt.matrixL().solve(g.head(df));
     if (!S_all.allFinite() || !d_all.allFinite()) {
       *why = fmt::format("elimination of variable {} is not finite", keyToString(v));
@@ -739,8 +761,9 @@ static bool eliminate(const EliminationInput& in, Isam2::Elimination* out, std::
       auto f = std::make_shared<HessianFactor>();
       f->keys.assign(keys.begin() + m, keys.end());
       for (Key k : f->keys) f->dims.push_back(in.dim->at(k));
+      // The lower triangle only, as HessianFactor::H promises: half the product.
       f->H = H.bottomRightCorner(rest, rest);
-      f->H.noalias() -= S_all.transpose() * S_all;
+      f->H.triangularView<Eigen::Lower>() -= S_all.transpose() * S_all;
       f->g = g.tail(rest) - S_all.transpose() * d_all;
       // Only the last frontal's conditional carries a marginal (the clique separator's).
       marg[i + m - 1] = f;
