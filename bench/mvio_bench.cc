@@ -34,9 +34,14 @@ std::vector<ImuSample> readings(std::size_t n) {
 
 // One integrate() step: increments, 9x9 covariance and the five bias Jacobians. The
 // preintegration is reset every 200 steps (a 1 s keyframe interval), which is amortised.
+// Arg 0: ImuCovariance::kMeasurementNoise (the 9x9 of the paper); arg 1:
+// kWithBiasRandomWalk (the estimator's default: also the bias walk inside the interval and
+// its cross-covariance with the bias change, for CombinedImuFactor).
 void BM_Preintegrate(benchmark::State& state) {
   const auto s = readings(1000);
-  PreintegratedImu pim(paperNoise(), ImuBias(Vec3(0.01, 0.0, 0.0), Vec3(0.0, 0.1, 0.0)));
+  PreintegratedImu pim(paperNoise(), ImuBias(Vec3(0.01, 0.0, 0.0), Vec3(0.0, 0.1, 0.0)),
+                       state.range(0) == 0 ? ImuCovariance::kMeasurementNoise
+                                           : ImuCovariance::kWithBiasRandomWalk);
   std::size_t k = 0;
   for (auto _ : state) {
     pim.integrate(s[k].omega_b, s[k].acc_b, 0.005);
@@ -48,7 +53,7 @@ void BM_Preintegrate(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(BM_Preintegrate);
+BENCHMARK(BM_Preintegrate)->Arg(0)->Arg(1);
 
 struct FactorFixture {
   PreintegratedImu pim;
