@@ -35,6 +35,7 @@ mvio_add_test(test_eval SOURCES eval/test_trajectory_eval.cc io/test_trajectory_
 add_dependencies(test_eval mvio)
 mvio_add_test(test_vision SOURCES vision/test_camera.cc vision/test_triangulation.cc DEPS mvio::vision)
 mvio_add_test(test_pipeline SOURCES pipeline/test_estimator.cc pipeline/test_config.cc pipeline/test_initialization.cc DEPS mvio::pipeline mvio::experiments)
+mvio_add_test(test_sim SOURCES sim/test_trajectory.cc DEPS mvio::sim)
 mvio_add_test(test_renderer SOURCES sim/test_renderer.cc DEPS mvio::sim mvio::io mvio::opencv)
 add_dependencies(test_renderer mvio)
 mvio_add_test(test_cli_run SOURCES cli/test_cli_run.cc DEPS mvio::io nlohmann_json::nlohmann_json)

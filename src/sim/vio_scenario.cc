@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <utility>
 
 #include <mvio/sim/vio_scenario.h>
 
@@ -16,9 +17,9 @@ ImuBias VioScenario::trueBias(Timestamp t_ns) const {
 
 double VioScenario::distanceTravelled() const {
   double d = 0.0;
-  Vec3 prev = trajectory.at(0.0).state.position();
+  Vec3 prev = trajectory->at(0.0).state.position();
   for (double t = 0.01; t <= params.duration_s + 1e-9; t += 0.01) {
-    const Vec3 p = trajectory.at(t).state.position();
+    const Vec3 p = trajectory->at(t).state.position();
     d += (p - prev).norm();
     prev = p;
   }
@@ -26,7 +27,9 @@ double VioScenario::distanceTravelled() const {
 }
 
 VioScenario makeVioScenario(const VioScenarioParams& p) {
-  VioScenario s{p, CircleTrajectory(p.trajectory), {}, {}, {}, {}};
+  std::shared_ptr<const Trajectory> motion =
+      p.custom_trajectory ? p.custom_trajectory : std::make_shared<CircleTrajectory>(p.trajectory);
+  VioScenario s{p, std::move(motion), {}, {}, {}, {}};
   ImuSimOptions o;
   o.rate_hz = p.imu_rate_hz;
   o.duration_s = p.duration_s;
@@ -36,7 +39,7 @@ VioScenario makeVioScenario(const VioScenarioParams& p) {
   o.initial_bias = p.initial_bias;
   o.seed = p.seed;
   o.reading = p.imu_reading;
-  s.imu = simulateImu(s.trajectory, o);
+  s.imu = simulateImu(*s.trajectory, o);
 
   Mat3 R_b_c;
   R_b_c << 0, 0, 1, -1, 0, 0, 0, -1, 0;

@@ -4,6 +4,7 @@
 /// a round room, and a forward-looking 752x480 pinhole camera at 20 Hz with 1-pixel noise.
 /// Seeded and deterministic.
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include <mvio/sim/imu_simulator.h>
@@ -28,6 +29,10 @@ struct CameraFrame {
 
 struct VioScenarioParams {
   CircleParams trajectory;  ///< defaults give about 120 m in 80 s (radius 5 m)
+  /// If set, the body's motion instead of the circle of `trajectory` (e.g. a static start or
+  /// pure rotation, trajectory.h); it must stay inside the room. The IMU readings, frames and
+  /// truth all come from it.
+  std::shared_ptr<const Trajectory> custom_trajectory;
   double duration_s = 80.0;
   double imu_rate_hz = 200.0;
   /// Interval-consistent readings by default: with instantaneous ones the held-reading
@@ -48,14 +53,14 @@ struct VioScenarioParams {
 
 struct VioScenario {
   VioScenarioParams params;
-  CircleTrajectory trajectory;
+  std::shared_ptr<const Trajectory> trajectory;  ///< never null
   SimulatedImu imu;
   std::vector<CameraFrame> frames;
   std::vector<Vec3> landmarks;
   Pose3 T_b_c;  ///< camera z along body x (forward), camera x along body -y, y along -z
 
   /// True state at a time [ns since the start].
-  NavState truth(Timestamp t_ns) const { return trajectory.at(nsToSeconds(t_ns)).state; }
+  NavState truth(Timestamp t_ns) const { return trajectory->at(nsToSeconds(t_ns)).state; }
   /// True bias at a time (the bias of the last IMU sample at or before it).
   ImuBias trueBias(Timestamp t_ns) const;
   double distanceTravelled() const;
