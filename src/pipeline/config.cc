@@ -244,6 +244,9 @@ std::vector<Param> table(RunConfig& c) {
        "a keyframe at least this often", true);
   real("keyframes", "min_shared", &pp.keyframe_min_shared, 0, 1, "",
        "a keyframe when fewer than this fraction of the last one's features remain");
+  real("keyframes", "zero_velocity_sigma", &pp.zero_velocity_sigma, 0, 10, "m/s",
+       "a keyframe after an interval at rest (still image and IMU) gets a prior v = 0 of "
+       "this standard deviation (0: none)");
 
   frontend::FrontendParams& f = pp.frontend;
   integer("frontend", "max_features", &f.max_features, 10, 5000, "", "features kept per frame");

@@ -73,7 +73,8 @@ void Estimator::observeFirst(const std::vector<VisualObservation>& obs) {
 
 KeyframeEstimate Estimator::addKeyframe(
     Timestamp t_ns, const std::vector<VisualObservation>& obs,
-    const std::optional<std::pair<NavState, ImuBias>>& initial) {
+    const std::optional<std::pair<NavState, ImuBias>>& initial,
+    const std::optional<AtRest>& at_rest) {
   const auto start = std::chrono::steady_clock::now();
   if (t_ns <= keyframe_times_.back()) {
     throw InputError(
@@ -105,7 +106,14 @@ KeyframeEstimate Estimator::addKeyframe(
     g.emplace<ImuFactor>(X(i), V(i), X(j), V(j), B(i), pim_);
     g.emplace<BiasRandomWalkFactor>(B(i), B(j), pim_.dt(), params_.imu);
   }
-  const std::size_t num_imu_factors = g.size();
+  if (at_rest) {
+    g.emplace<PriorFactor<Vec3>>(V(j), Vec3::Zero(),
+                                 NoiseModel::isotropic(3, at_rest->velocity_sigma));
+    VecX sigmas(6);
+    sigmas << Vec3::Constant(at_rest->rotation_sigma), Vec3::Constant(at_rest->position_sigma);
+    g.emplace<PoseBetweenFactor>(X(i), X(j), Pose3(), NoiseModel::diagonal(sigmas));
+  }
+  const std::size_t num_state_factors = g.size();  // the IMU factor(s), the rest factors
 
   // Structureless factors: a landmark seen from two keyframes gets one; when it gains an
   // observation its factor is replaced.
@@ -150,11 +158,11 @@ KeyframeEstimate Estimator::addKeyframe(
                        fmt::format("back-end step failed at keyframe {}: {}", j, extra.message));
     }
   }
-  // new_factor_indices follow the order of g: the IMU factor(s), then one per landmark.
+  // new_factor_indices follow the order of g: the state factors, then one per landmark.
   for (std::size_t k = 0; k < added_for.size(); ++k) {
     Landmark& l = landmarks_[added_for[k]];
     if (!l.factor) ++active_vision_factors_;
-    l.factor = r.new_factor_indices[num_imu_factors + k];
+    l.factor = r.new_factor_indices[num_state_factors + k];
   }
   keyframe_times_.push_back(t_ns);
   pim_.reset(isam_->estimate<ImuBias>(B(j)));

@@ -118,6 +118,39 @@ bool VioPipeline::imageStill(Timestamp t_ns) const {
   return n >= static_cast<int>(5.0 * params_.static_init.window_s);
 }
 
+bool VioPipeline::atRest(const frontend::FrameResult& f) const {
+  const Timestamp from = last_keyframe_.t_ns, to = f.t_ns;
+  // The image as a whole has not moved since the keyframe: a slow turn or drift could keep
+  // every frame's flow small and still add up.
+  std::unordered_map<std::uint64_t, Vec2> at_kf;
+  for (const auto& ft : last_keyframe_.features) at_kf.emplace(ft.track, ft.uv);
+  std::vector<double> moved;
+  for (const auto& ft : f.features) {
+    const auto it = at_kf.find(ft.track);
+    if (it != at_kf.end()) moved.push_back((ft.uv - it->second).norm());
+  }
+  if (moved.size() < 10) return false;
+  const auto mid = moved.begin() + static_cast<std::ptrdiff_t>(moved.size() / 2);
+  std::nth_element(moved.begin(), mid, moved.end());
+  if (*mid > params_.static_max_flow_px) return false;
+  int frames = 0;
+  for (auto it = flow_.rbegin(); it != flow_.rend() && it->first > from; ++it) {
+    if (it->first > to) continue;
+    if (it->second > params_.static_max_flow_px) return false;
+    ++frames;
+  }
+  if (frames < 2) return false;
+  // The static start's test on the interval's IMU (from the sample at or before `from`).
+  auto it = std::upper_bound(imu_.begin(), imu_.end(), from,
+                             [](Timestamp t, const ImuSample& x) { return t < x.t_ns; });
+  if (it == imu_.begin()) return false;
+  std::vector<ImuSample> window;
+  for (--it; it != imu_.end() && it->t_ns <= to; ++it) window.push_back(*it);
+  StaticInitParams test = params_.static_init;
+  test.window_s = nsToSeconds(window.back().t_ns - window.front().t_ns);
+  return staticInitialize(window, params_.estimator.imu, test).has_value();
+}
+
 bool VioPipeline::tryInitialize(Timestamp t_ns, FrameOutput* out) {
   const auto start = std::chrono::steady_clock::now();
   const PendingKeyframe& current = window_.back();
@@ -243,6 +276,7 @@ void VioPipeline::reset(const std::string& why, FrameOutput* out) {
   prev_alignment_.reset();
   ++reinitializations_;
   vision_rejected_keyframes_ = 0;
+  zero_velocity_ = false;
   out->event = "re-initialising: " + why;
 }
 
@@ -325,8 +359,15 @@ FrameOutput VioPipeline::addFrame(Timestamp t_ns, const GrayImage& image) {
              isKeyframe(f, *since_kf)) {
     const auto start = std::chrono::steady_clock::now();
     feedImu(t_ns);
+    std::optional<AtRest> rest;
+    if (params_.zero_velocity_sigma > 0.0 && atRest(f)) {
+      rest = AtRest{params_.zero_velocity_sigma,
+                    params_.static_max_flow_px / params_.estimator.focal_length,
+                    params_.zero_velocity_sigma * nsToSeconds(t_ns - last_keyframe_.t_ns)};
+    }
+    const bool at_rest = rest.has_value();
     try {
-      last_estimate_ = estimator_->addKeyframe(t_ns, observations(f));
+      last_estimate_ = estimator_->addKeyframe(t_ns, observations(f), std::nullopt, rest);
       last_keyframe_ = {t_ns, observations(f), f.features};
       out.keyframe = true;
     } catch (const InputError& e) {
@@ -339,6 +380,10 @@ FrameOutput VioPipeline::addFrame(Timestamp t_ns, const GrayImage& image) {
       reset("diverged: " + why, &out);
       return out;
     }
+    if (at_rest != zero_velocity_ && out.event.empty()) {
+      out.event = at_rest ? "at rest: zero-velocity updates" : "moving: zero-velocity updates end";
+    }
+    zero_velocity_ = at_rest;
   }
 
   out.initialized = true;

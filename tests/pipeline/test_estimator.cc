@@ -111,5 +111,61 @@ TEST(MonteCarlo, ChiSquareQuantilesMatchTables) {
   EXPECT_NEAR(chiSquareQuantile(0.975, 300) / 50, 7.00, 0.01);
 }
 
+// A static start seen through the estimator alone: 20 s exactly at rest (known association;
+// the static start's state and bias at the first keyframe are not known to it, only a prior
+// as after a static initialisation). Without the rest factors nothing holds the state: the
+// landmarks have no parallax, and the specific force a little off gravity (bias and noise)
+// is taken for acceleration, so the position runs away quadratically (the 30 s fault case
+// moved 45 m before the fix). With them (AtRest at every keyframe) it stays put and the
+// accelerometer bias along gravity is measured.
+TEST(Estimator, RestFactorsHoldAStateAtRest) {
+  sim::VioScenarioParams sp;
+  sp.duration_s = 20.0;
+  sp.custom_trajectory = sim::staticStartTrajectory(sp.trajectory, 30.0);
+  const sim::VioScenario sc = sim::makeVioScenario(sp);
+  EstimatorParams p = paramsFor(sc);
+  p.prior_velocity_sigma = 0.3;  // as the pipeline's static start
+  p.prior_rotation_sigma = 0.02;
+  const auto run = [&](bool at_rest) {
+    // The first state: at rest, its bias as a static start would take it (gyro: the truth,
+    // accelerometer: zero), the rotation the truth.
+    const ImuBias b0(sc.trueBias(0).gyro(), Vec3::Zero());
+    Estimator est(p, 0, sc.truth(0), b0);
+    std::vector<VisualObservation> first;
+    for (const auto& o : sc.frames.front().observations) first.push_back({o.track, o.xy});
+    est.observeFirst(first);
+    std::size_t k = 0;
+    KeyframeEstimate e;
+    for (std::size_t f = 10; f < sc.frames.size(); f += 10) {
+      const sim::CameraFrame& fr = sc.frames[f];
+      while (k < sc.imu.samples.size() && sc.imu.samples[k].t_ns <= fr.t_ns) {
+        est.addImu(sc.imu.samples[k++]);
+      }
+      std::vector<VisualObservation> obs;
+      for (const auto& o : fr.observations) obs.push_back({o.track, o.xy});
+      e = est.addKeyframe(fr.t_ns, obs, std::nullopt,
+                          at_rest ? std::optional<AtRest>(AtRest{}) : std::nullopt);
+      // Held at rest, the landmarks' rays stay consistent (no rotation drift to mismatch them).
+      if (at_rest) {
+        EXPECT_EQ(e.vision_outliers, 0) << "at " << nsToSeconds(fr.t_ns) << " s";
+      }
+    }
+    return e;
+  };
+  const Vec3 p_true = sc.truth(0).position();
+  const KeyframeEstimate free = run(false), held = run(true);
+  std::cout << "20 s at rest: without rest factors " << (free.T_w_b.translation() - p_true).norm()
+            << " m off, with " << (held.T_w_b.translation() - p_true).norm() << " m\n";
+  EXPECT_GT((free.T_w_b.translation() - p_true).norm(), 1.0);
+  EXPECT_LT((held.T_w_b.translation() - p_true).norm(), 0.02);
+  EXPECT_LT(held.v_w.norm(), 0.01);
+  const Vec3 up_b = sc.truth(0).rotation().inverse() * Vec3::UnitZ();
+  const ImuBias truth = sc.trueBias(held.t_ns);
+  EXPECT_LT(std::abs((held.bias.acc() - truth.acc()).dot(up_b)), 0.01);
+  std::cout << "accelerometer bias along gravity: " << held.bias.acc().dot(up_b) << " m/s^2, true "
+            << truth.acc().dot(up_b) << "; gyro bias error " << (held.bias.gyro() - truth.gyro()).norm()
+            << " rad/s\n";
+}
+
 }  // namespace
 }  // namespace mvio

@@ -77,6 +77,19 @@ struct VisualObservation {
   Vec2 xy = Vec2::Zero();  ///< normalised (undistorted) image coordinates
 };
 
+/// The body did not move between two keyframes (the caller knows, e.g. from a still image
+/// and IMU): a zero-velocity update, a prior v_j = 0, and a relative pose T_i^-1 T_j = I.
+/// At rest nothing else holds the state: the landmarks have no parallax, so their factors
+/// are degenerate and constrain nothing, and a specific force a little off gravity fits a
+/// constant acceleration at no cost (the position then runs away quadratically) as a gyro
+/// bias error fits a rotation (which the next landmark triangulation finds inconsistent).
+/// With both, the IMU factor between the two keyframes measures the biases instead.
+struct AtRest {
+  double velocity_sigma = 0.01;  ///< [m/s]
+  double rotation_sigma = 1e-3;  ///< of the relative rotation [rad]
+  double position_sigma = 0.005;  ///< of the relative position [m]
+};
+
 struct KeyframeEstimate {
   std::size_t index = 0;
   Timestamp t_ns = 0;
@@ -106,8 +119,10 @@ class Estimator {
   /// Throws InputError if t_ns does not follow the previous keyframe or no IMU covers it.
   /// `initial`: the initial value of the new state (e.g. from an initialisation window);
   /// without it the IMU prediction from the previous keyframe's estimate.
+  /// `at_rest`: the body did not move since the previous keyframe (see AtRest).
   KeyframeEstimate addKeyframe(Timestamp t_ns, const std::vector<VisualObservation>& obs,
-                               const std::optional<std::pair<NavState, ImuBias>>& initial = {});
+                               const std::optional<std::pair<NavState, ImuBias>>& initial = {},
+                               const std::optional<AtRest>& at_rest = std::nullopt);
   /// The observations of keyframe 0 (made where the estimator starts); call before the
   /// second keyframe. A landmark gets its factor once a later keyframe sees it too.
   void observeFirst(const std::vector<VisualObservation>& obs);

@@ -46,6 +46,13 @@ struct PipelineParams {
   /// frames below this over the static window [px].
   double static_max_flow_px = 0.5;
   StaticInitParams static_init;
+  /// Zero-velocity updates (estimator.h, AtRest): a keyframe after an interval at rest gets a
+  /// prior v = 0 of this standard deviation [m/s] and a relative pose I to the previous
+  /// keyframe (rotation sigma static_max_flow_px / focal length, position sigma this times
+  /// the interval); 0 turns them off. At rest: every frame since the last keyframe still,
+  /// as for a static start, the features within static_max_flow_px of where they were at
+  /// the last keyframe, and the interval's IMU passing static_init's test.
+  double zero_velocity_sigma = 0.01;
   AlignmentParams alignment;
   /// Prior standard deviations on the first state after initialisation.
   double init_rotation_sigma = 0.02;    ///< [rad] (roll and pitch from the initialisation)
@@ -129,6 +136,11 @@ class VioPipeline {
   std::unordered_map<std::uint64_t, Vec2> prev_uv_;  ///< last frame's features
   std::vector<std::pair<Timestamp, double>> flow_;   ///< median flow per frame [px]
   bool imageStill(Timestamp t_ns) const;
+  /// Whether the body was at rest from the last keyframe to frame `f`: every frame since
+  /// still (median flow within static_max_flow_px), the median feature displacement from the
+  /// last keyframe too, and the interval's IMU at rest by the static start's test.
+  bool atRest(const frontend::FrameResult& f) const;
+  bool zero_velocity_ = false;  ///< the last keyframe had a zero-velocity update
   struct PrevAlignment {
     Timestamp first_t;
     Vec3 down;  ///< gravity direction in the first keyframe's body frame
