@@ -217,7 +217,10 @@ int runFaultExperiment(const FaultOptions& o) {
   j["experiment"] = "faults";
   j["duration_s"] = o.duration_s;
   j["seed"] = o.seed;
-  std::string csv = "fault,passed,crashed,frames,frames_estimated,refused,reinitializations,non_finite,ate_m,wall_s\n";
+  std::string csv =
+      "fault,passed,crashed,frames,frames_estimated,refused,reinitializations,non_finite,ate_m,"
+      "wall_s,duration_s,initialized_after_s,keyframes,rest_frames,rest_keyframes,rest_drift_m,"
+      "rest_max_speed_mps\n";
   int failed = 0;
   for (const FaultCase& c : cases) {
     const FaultOutcome r = runFaultCase(p, c);
@@ -227,10 +230,25 @@ int runFaultExperiment(const FaultOptions& o) {
                r.ate_m ? fmt::format("{:.3f}", *r.ate_m) : "-",
                r.passed ? "pass" : "FAIL: " + r.verdict);
     std::fflush(stdout);
-    csv += fmt::format("{},{},{},{},{},{},{},{},{},{:.2f}\n", c.name, r.passed ? 1 : 0,
-                       r.crashed ? 1 : 0, r.frames, r.frames_estimated, r.refused_inputs,
-                       r.reinitializations, r.non_finite_outputs,
-                       r.ate_m ? fmt::format("{:.4f}", *r.ate_m) : "", r.wall_s);
+    const double duration_s = c.duration_s > 0.0 ? c.duration_s : o.duration_s;
+    const bool has_rest = c.rest_to_s > c.rest_from_s;
+    csv += fmt::format("{},{},{},{},{},{},{},{},{},{:.2f},{},{},{},{},{},{},{}\n", c.name,
+                       r.passed ? 1 : 0, r.crashed ? 1 : 0, r.frames, r.frames_estimated,
+                       r.refused_inputs, r.reinitializations, r.non_finite_outputs,
+                       r.ate_m ? fmt::format("{:.4f}", *r.ate_m) : "", r.wall_s, duration_s,
+                       r.initialized_after_s ? fmt::format("{:.2f}", *r.initialized_after_s) : "",
+                       r.keyframes, has_rest ? fmt::format("{}", r.rest_frames) : "",
+                       has_rest ? fmt::format("{}", r.rest_keyframes) : "",
+                       has_rest ? fmt::format("{:.4f}", r.rest_drift_m) : "",
+                       has_rest ? fmt::format("{:.4f}", r.rest_max_speed) : "");
+    if (has_rest) {
+      fmt::print("  {}: {}; {} keyframes; at rest ({:.1f} s to {:.1f} s): {} frames estimated, "
+                 "{} keyframes, {} features (median), position moved {:.3f} m, speed at most "
+                 "{:.3f} m/s\n",
+                 c.name, r.initialization.empty() ? "never initialised" : r.initialization,
+                 r.keyframes, c.rest_from_s, c.rest_to_s, r.rest_frames, r.rest_keyframes,
+                 r.rest_median_features, r.rest_drift_m, r.rest_max_speed);
+    }
     nlohmann::json e;
     e["name"] = c.name;
     e["description"] = c.description;
@@ -250,6 +268,18 @@ int runFaultExperiment(const FaultOptions& o) {
     e["initialized_after_s"] =
         r.initialized_after_s ? nlohmann::json(*r.initialized_after_s) : nlohmann::json();
     e["wall_s"] = r.wall_s;
+    e["duration_s"] = duration_s;
+    e["keyframes"] = r.keyframes;
+    e["initialization"] = r.initialization;
+    if (has_rest) {
+      e["rest"] = {{"from_s", c.rest_from_s},
+                   {"to_s", c.rest_to_s},
+                   {"frames_estimated", r.rest_frames},
+                   {"keyframes", r.rest_keyframes},
+                   {"median_features", r.rest_median_features},
+                   {"drift_m", r.rest_drift_m},
+                   {"max_speed_mps", r.rest_max_speed}};
+    }
     j["cases"].push_back(e);
   }
   j["failed"] = failed;
@@ -598,10 +628,13 @@ void addExperimentCommand(CLI::App& app, int* exit_code) {
       "faults",
       "Fault injection (issue 7): the rendered sequence with dropped IMU samples and frames, "
       "repeated or out-of-order timestamps, NaN readings, black and blurred frames, "
-      "camera-IMU time offsets and a 3 g shock, each checked against its expected outcome. "
+      "camera-IMU time offsets, a 3 g shock, a runaway bias, a 30 s static start and pure "
+      "rotation, each checked against its expected outcome. "
       "Exit 1 if any case did not behave as expected.");
   fa->add_option("--out", fo->out, "output folder (faults.csv, summary.json)");
-  fa->add_option("--duration", fo->duration_s, "rendered sequence length [s]")
+  fa->add_option("--duration", fo->duration_s,
+                 "rendered sequence length [s] (static_start_30s and pure_rotation have their "
+                 "own: 45 s and 25 s)")
       ->check(CLI::Range(8.0, 600.0))
       ->capture_default_str();
   fa->add_option("--only", fo->only, "run only these cases (names as in the table)");

@@ -166,6 +166,59 @@ std::vector<FaultCase> standardFaultCases(double T) {
                  }
                },
                5.0, 0, "diverged", false, 0.5 * T});
+  c.push_back(staticStartCase(30.0, 15.0));
+  c.push_back(pureRotationCase(sim::PureRotationParams(), 25.0));
+  return c;
+}
+
+FaultCase staticStartCase(double rest_s, double moving_s) {
+  FaultCase c;
+  c.name = rest_s == std::round(rest_s) ? fmt::format("static_start_{:.0f}s", rest_s)
+                                        : fmt::format("static_start_{}s", rest_s);
+  c.description = fmt::format(
+      "{:g} s exactly at rest at the circle's first pose, then a 3 s departure onto the "
+      "circle ({:g} s in all)",
+      rest_s, rest_s + moving_s);
+  c.expected =
+      "initialises statically after 1 s at rest; zero-velocity updates hold it still (no "
+      "drift, no divergence alarm); keeps running once moving";
+  c.trajectory = sim::staticStartTrajectory(sim::CircleParams(), rest_s, 3.0);
+  c.duration_s = rest_s + moving_s;
+  c.rest_from_s = 0.0;
+  c.rest_to_s = rest_s;
+  // Measured (seed 1): 30 s at rest + 15 s: initialised at 1.2 s, ATE 0.031 m, the position
+  // moved 0.017 m at rest, speed at most 0.052 m/s; 5 s + 8 s (the test): 0.080 m, 0.008 m,
+  // 0.043 m/s. Before the zero-velocity updates: 45 m and 4.4 m/s at rest.
+  c.max_reinitializations = 0;
+  c.max_initialized_after_s = 2.0;
+  c.max_ate_m = 0.15;
+  c.max_rest_drift_m = 0.05;
+  c.max_rest_speed = 0.1;
+  return c;
+}
+
+FaultCase pureRotationCase(const sim::PureRotationParams& r, double duration_s) {
+  MVIO_ASSERT(r.restEnd() + r.stop_s < duration_s, "the turn ({:.1f} s to {:.1f} s) must end "
+              "before the sequence ({:.1f} s)", r.restStart(), r.restEnd(), duration_s);
+  FaultCase c;
+  c.name = "pure_rotation";
+  c.description = fmt::format(
+      "at {:g} s the body slows to rest over {:g} s, turns in place (yaw 0 -> {:+.0f} -> "
+      "{:+.0f} -> 0 deg, {:g} s to {:g} s) and moves on ({:g} s in all)",
+      r.stop_at_s, r.stop_s, r.amplitude * 180.0 / M_PI, -r.amplitude * 180.0 / M_PI,
+      r.restStart(), r.restEnd(), duration_s);
+  c.expected = "keeps estimating every frame through the turn (gyro, landmarks still in view); "
+               "little drift, no divergence alarm";
+  c.trajectory = sim::pureRotationTrajectory(sim::CircleParams(), r);
+  c.duration_s = duration_s;
+  c.rest_from_s = r.restStart();
+  c.rest_to_s = r.restEnd();
+  // Measured (seed 1): the 25 s case: ATE 0.147 m, the position moved 0.165 m during the
+  // turn, speed at most 0.146 m/s; the test's 14 s variant: 0.188 m, 0.133 m, 0.160 m/s.
+  c.max_reinitializations = 0;
+  c.max_ate_m = 0.35;
+  c.max_rest_drift_m = 0.3;
+  c.max_rest_speed = 0.3;
   return c;
 }
 
@@ -173,13 +226,16 @@ FaultOutcome runFaultCase(const FaultRunParams& params, const FaultCase& fault) 
   const auto start = std::chrono::steady_clock::now();
   FaultOutcome out;
   out.name = fault.name.empty() ? "none" : fault.name;
-  const sim::VioScenario sc = sim::makeVioScenario(params.scenario);
-  auto camera = std::make_shared<PinholeRadtan>(sim::scenarioCamera(params.scenario));
+  sim::VioScenarioParams sp = params.scenario;
+  if (fault.trajectory) sp.custom_trajectory = fault.trajectory;
+  if (fault.duration_s > 0.0) sp.duration_s = fault.duration_s;
+  const sim::VioScenario sc = sim::makeVioScenario(sp);
+  auto camera = std::make_shared<PinholeRadtan>(sim::scenarioCamera(sp));
   PipelineParams pp = params.pipeline;
   pp.estimator.T_b_c = sc.T_b_c;
   pp.estimator.focal_length = camera->focalLength();
-  pp.estimator.imu = params.scenario.imu;
-  const sim::Scene scene(sim::sceneParamsFor(params.scenario));
+  pp.estimator.imu = sp.imu;
+  const sim::Scene scene(sim::sceneParamsFor(sp));
   const sim::Renderer renderer(*camera, sim::RenderOptions());
   // Blurred frames: the renderer's own point-spread function, strong (a motion or focus blur).
   sim::RenderOptions blur_options;
@@ -201,6 +257,13 @@ FaultOutcome runFaultCase(const FaultRunParams& params, const FaultCase& fault) 
     ++out.refused_inputs;
     if (out.refused_messages.size() < 5) out.refused_messages.push_back(e.what());
   };
+  struct RestFrame {
+    Vec3 p;
+    double speed;
+    bool keyframe;
+    int features;
+  };
+  std::vector<RestFrame> rest;  // frames estimated in the rest interval, this initialisation
   std::size_t k = 0;
   int reinits = 0;
   try {
@@ -215,7 +278,7 @@ FaultOutcome runFaultCase(const FaultRunParams& params, const FaultCase& fault) 
       const bool blur = s.edit[i] == SensorStreams::ImageEdit::kBlur;
       GrayImage img = (blur ? blurring_renderer : renderer)
                           .render(scene, sim::cameraPose(sc, s.render_t_ns[i]),
-                                  sim::frameNoiseSeed(params.scenario.seed,
+                                  sim::frameNoiseSeed(sp.seed,
                                                       static_cast<std::int64_t>(i)));
       if (s.edit[i] == SensorStreams::ImageEdit::kBlack) {
         std::fill(img.pixels.begin(), img.pixels.end(), std::uint8_t{0});
@@ -231,10 +294,15 @@ FaultOutcome runFaultCase(const FaultRunParams& params, const FaultCase& fault) 
       if (!f.event.empty()) {
         out.events.push_back(fmt::format("{:.2f} s: {}", nsToSeconds(f.t_ns), f.event));
         out.event_t_s.push_back(nsToSeconds(f.t_ns));
+        if (out.initialization.empty() && f.event.rfind("initialised", 0) == 0) {
+          out.initialization = out.events.back();
+        }
       }
+      if (f.keyframe) ++out.keyframes;
       if (vio.reinitializations() != reinits) {
         reinits = vio.reinitializations();
         estimate.clear();
+        rest.clear();
       }
       if (!f.initialized) continue;
       if (!finiteOutput(f)) {
@@ -244,6 +312,10 @@ FaultOutcome runFaultCase(const FaultRunParams& params, const FaultCase& fault) 
       ++out.frames_estimated;
       out.max_output_speed = std::max(out.max_output_speed, f.v_w.norm());
       if (!out.initialized_after_s) out.initialized_after_s = nsToSeconds(f.t_ns);
+      const double t_s = nsToSeconds(s.render_t_ns[i]);
+      if (t_s >= fault.rest_from_s && t_s < fault.rest_to_s) {
+        rest.push_back({f.T_w_b.translation(), f.v_w.norm(), f.keyframe, f.features});
+      }
       TrajectoryState st;
       st.t_ns = f.t_ns;
       st.T_w_b = f.T_w_b;
@@ -254,6 +326,19 @@ FaultOutcome runFaultCase(const FaultRunParams& params, const FaultCase& fault) 
     out.crash_message = e.what();
   }
   out.reinitializations = vio.reinitializations();
+  if (!rest.empty()) {
+    std::vector<int> features;
+    for (const RestFrame& r : rest) {
+      ++out.rest_frames;
+      out.rest_keyframes += r.keyframe ? 1 : 0;
+      out.rest_drift_m = std::max(out.rest_drift_m, (r.p - rest.front().p).norm());
+      out.rest_max_speed = std::max(out.rest_max_speed, r.speed);
+      features.push_back(r.features);
+    }
+    std::nth_element(features.begin(), features.begin() + static_cast<std::ptrdiff_t>(features.size() / 2),
+                     features.end());
+    out.rest_median_features = features[features.size() / 2];
+  }
 
   if (estimate.size() >= 2) {
     Trajectory gt;
@@ -307,6 +392,27 @@ void judgeFaultOutcome(const FaultCase& fault, FaultOutcome* o) {
                               fault.required_event));
   }
   if (false_alarm) why.push_back("a divergence was reported where none was expected");
+  if (fault.max_initialized_after_s >= 0.0 &&
+      (!o->initialized_after_s || *o->initialized_after_s > fault.max_initialized_after_s)) {
+    why.push_back(o->initialized_after_s
+                      ? fmt::format("initialised after {:.2f} s, expected by {:.2f} s",
+                                    *o->initialized_after_s, fault.max_initialized_after_s)
+                      : std::string("never initialised"));
+  }
+  if (fault.rest_to_s > fault.rest_from_s) {
+    if (o->rest_frames == 0) {
+      why.push_back(fmt::format("no frame estimated while at rest ({:.1f} s to {:.1f} s)",
+                                fault.rest_from_s, fault.rest_to_s));
+    }
+    if (o->rest_drift_m > fault.max_rest_drift_m) {
+      why.push_back(fmt::format("the position moved {:.3f} m while at rest, above {:.3f} m",
+                                o->rest_drift_m, fault.max_rest_drift_m));
+    }
+    if (o->rest_max_speed > fault.max_rest_speed) {
+      why.push_back(fmt::format("estimated speed {:.3f} m/s while at rest, above {:.3f} m/s",
+                                o->rest_max_speed, fault.max_rest_speed));
+    }
+  }
   if (fault.max_reinitializations >= 0 && o->reinitializations > fault.max_reinitializations) {
     why.push_back(fmt::format("{} re-initialisations, expected at most {}", o->reinitializations,
                               fault.max_reinitializations));

@@ -1,7 +1,10 @@
 // Fault injection on a short rendered sequence (issue 7): the standard cases of
 // `mvio experiment faults`, composed so that three runs cover a stream hole, refused inputs
-// (repeated, out-of-order and NaN), broken images and a sensor spike. The full list runs as
+// (repeated, out-of-order and NaN), broken images and a sensor spike; shorter variants of
+// the static start and of pure rotation. The full list runs as
 // the experiment (docs/robustness.md).
+#include <iostream>
+
 #include <gtest/gtest.h>
 
 #include <mvio/experiments/faults.h>
@@ -36,6 +39,13 @@ FaultCase composed(const std::vector<std::string>& names) {
     for (const auto& p : parts) p.apply(s);
   };
   return all;
+}
+
+void printRest(const FaultOutcome& r) {
+  std::cout << r.name << ": " << r.initialization << "\nATE " << (r.ate_m ? *r.ate_m : -1.0)
+            << " m; at rest: " << r.rest_frames << " frames, " << r.rest_keyframes
+            << " keyframes, moved " << r.rest_drift_m << " m, speed at most " << r.rest_max_speed
+            << " m/s\n";
 }
 
 void expectAsRequired(const FaultOutcome& r) {
@@ -107,6 +117,41 @@ TEST(Faults, ABiasThatRunsAwayIsDetectedAsDivergence) {
   EXPECT_EQ(r.non_finite_outputs, 0);
   EXPECT_GE(r.reinitializations, 1);
   EXPECT_TRUE(r.passed) << r.verdict;
+}
+
+// A static start (`static_start_30s` of the experiment, with 5 s at rest instead of 30 to keep
+// the test short): the body exactly at rest, the image still. The pipeline initialises
+// statically after a second, holds the position while at rest (the IMU alone: no parallax,
+// so no vision factor constrains it), raises no divergence alarm, and keeps running once
+// the body moves off.
+TEST(Faults, AStaticStartInitialisesAtRestHoldsStillAndMovesOff) {
+  const FaultCase c = staticStartCase(5.0, 8.0);
+  const FaultOutcome r = runFaultCase(defaultFaultRunParams(kDuration), c);
+  printRest(r);
+  expectAsRequired(r);
+  EXPECT_NE(r.initialization.find("static start"), std::string::npos) << r.initialization;
+  EXPECT_EQ(r.reinitializations, 0);
+  EXPECT_GT(r.rest_frames, 60);  // 20 Hz from about 1 s to 5 s
+  EXPECT_LE(r.rest_drift_m, c.max_rest_drift_m);
+}
+
+// Pure rotation after an initialisation in flight (`pure_rotation`, shortened): the body
+// stops, turns in place by +-40 deg and moves on. No landmark can be triangulated from the
+// turn alone; the gyro carries the rotation and the pipeline keeps estimating every frame.
+TEST(Faults, PureRotationIsTrackedThroughWithoutDriftOrAlarm) {
+  sim::PureRotationParams rot;
+  rot.stop_at_s = 4.0;
+  rot.stop_s = 1.5;
+  rot.out_s = 1.0;
+  rot.across_s = 2.0;
+  rot.back_s = 1.0;
+  const FaultCase c = pureRotationCase(rot, 14.0);
+  const FaultOutcome r = runFaultCase(defaultFaultRunParams(kDuration), c);
+  printRest(r);
+  expectAsRequired(r);
+  EXPECT_EQ(r.reinitializations, 0);
+  EXPECT_EQ(r.rest_frames, 80);  // every frame of the 4 s turn estimated
+  EXPECT_LE(r.rest_drift_m, c.max_rest_drift_m);
 }
 
 }  // namespace

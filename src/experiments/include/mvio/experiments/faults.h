@@ -5,6 +5,7 @@
 /// and skipped, anything else that escapes is a crash. Every frame's output is checked for
 /// non-finite values, and the estimate is scored against the truth.
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -46,6 +47,21 @@ struct FaultCase {
   /// At most this many re-initialisations (-1: any), and no "diverged" event unless
   /// required: a false alarm fails the case.
   int max_reinitializations = -1;
+  /// The motion, if not the circle of the run's scenario (a static start, pure rotation:
+  /// sim::VioScenarioParams::custom_trajectory), and the sequence's length if not the run's
+  /// (0) [s].
+  std::shared_ptr<const sim::Trajectory> trajectory = nullptr;
+  double duration_s = 0.0;
+  /// An interval [rest_from_s, rest_to_s) in which the true body position is at rest (a
+  /// static start, a turn in place); empty if rest_to_s <= rest_from_s. Over the frames
+  /// estimated in it, the estimated position may move at most max_rest_drift_m from the first
+  /// of them and the estimated speed stay below max_rest_speed.
+  double rest_from_s = 0.0;
+  double rest_to_s = 0.0;
+  double max_rest_drift_m = 1e9;  ///< [m]
+  double max_rest_speed = 1e9;    ///< [m/s]
+  /// At most this many seconds of data before the first initialisation (< 0: no bound).
+  double max_initialized_after_s = -1.0;
 };
 
 struct FaultOutcome {
@@ -62,6 +78,16 @@ struct FaultOutcome {
   std::vector<double> event_t_s;     ///< their times
   double max_output_speed = 0.0;     ///< the largest estimated speed handed out [m/s]
   std::optional<double> initialized_after_s;
+  std::string initialization;  ///< the first "initialised: ..." event
+  int keyframes = 0;           ///< frames the pipeline made keyframes (all initialisations)
+  /// Over the frames estimated in the case's rest interval (if it has one): how many, how
+  /// many of them keyframes, the largest distance of the estimated position from the first
+  /// of them [m], the largest estimated speed [m/s], and the median number of features.
+  int rest_frames = 0;
+  int rest_keyframes = 0;
+  double rest_drift_m = 0.0;
+  double rest_max_speed = 0.0;
+  int rest_median_features = 0;
   std::optional<double> ate_m;  ///< SE(3)-aligned, frames after the last re-initialisation
   double distance_m = 0.0;
   double wall_s = 0.0;
@@ -78,8 +104,21 @@ struct FaultRunParams {
 FaultRunParams defaultFaultRunParams(double duration_s = 20.0);
 
 /// The faults of issue 7 that act on the sensor streams of the rendered sequence, placed at
-/// fractions of a sequence of `duration_s` seconds (after the initialisation at about 2 s).
+/// fractions of a sequence of `duration_s` seconds (after the initialisation at about 2 s),
+/// then the two that need their own motion and length: `static_start_30s` (30 s at rest,
+/// then 15 s of motion) and `pure_rotation` (25 s).
 std::vector<FaultCase> standardFaultCases(double duration_s);
+
+/// A static start: `rest_s` seconds exactly at rest at the circle's first pose (the IMU
+/// reads gravity, bias and noise only; the image is still), then a smooth departure (3 s)
+/// onto the circle, `moving_s` seconds in all after the rest. The expected outcome (with
+/// thresholds measured for rest_s = 30, moving_s = 15 and for the short variant of the tests)
+/// is in docs/robustness.md.
+FaultCase staticStartCase(double rest_s, double moving_s);
+
+/// Pure rotation: the circle, then the body comes to rest and turns in place (a yaw swing,
+/// sim::PureRotationParams), then moves on; `duration_s` in all.
+FaultCase pureRotationCase(const sim::PureRotationParams& rotation, double duration_s);
 
 /// Runs one case (or no fault, for `FaultCase{}` with an empty `apply`), judged by
 /// judgeFaultOutcome.
