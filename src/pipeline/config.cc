@@ -247,6 +247,8 @@ std::vector<Param> table(RunConfig& c) {
   real("keyframes", "zero_velocity_sigma", &pp.zero_velocity_sigma, 0, 10, "m/s",
        "a keyframe after an interval at rest (still image and IMU) gets a prior v = 0 of "
        "this standard deviation (0: none)");
+  real("keyframes", "zero_velocity_max_speed", &pp.zero_velocity_max_speed, 0, 100, "m/s",
+       "... only when the IMU-predicted speed is below this");
 
   frontend::FrontendParams& f = pp.frontend;
   integer("frontend", "max_features", &f.max_features, 10, 5000, "", "features kept per frame");

@@ -360,7 +360,14 @@ FrameOutput VioPipeline::addFrame(Timestamp t_ns, const GrayImage& image) {
     const auto start = std::chrono::steady_clock::now();
     feedImu(t_ns);
     std::optional<AtRest> rest;
-    if (params_.zero_velocity_sigma > 0.0 && atRest(f)) {
+    const auto predictedSpeed = [&] {
+      return since_kf->predict(NavState(last_estimate_.T_w_b, last_estimate_.v_w),
+                               last_estimate_.bias)
+          .velocity()
+          .norm();
+    };
+    if (params_.zero_velocity_sigma > 0.0 && since_kf->numSamples() > 0 &&
+        predictedSpeed() <= params_.zero_velocity_max_speed && atRest(f)) {
       rest = AtRest{params_.zero_velocity_sigma,
                     params_.static_max_flow_px / params_.estimator.focal_length,
                     params_.zero_velocity_sigma * nsToSeconds(t_ns - last_keyframe_.t_ns)};

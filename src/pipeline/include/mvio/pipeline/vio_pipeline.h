@@ -53,6 +53,10 @@ struct PipelineParams {
   /// as for a static start, the features within static_max_flow_px of where they were at
   /// the last keyframe, and the interval's IMU passing static_init's test.
   double zero_velocity_sigma = 0.01;
+  /// ... and only when the IMU prediction of the keyframe's speed is below this [m/s]: a
+  /// still image from a body the estimate has moving (a camera that repeats its last
+  /// image, a featureless view straight ahead) is not taken for rest.
+  double zero_velocity_max_speed = 0.2;
   AlignmentParams alignment;
   /// Prior standard deviations on the first state after initialisation.
   double init_rotation_sigma = 0.02;    ///< [rad] (roll and pitch from the initialisation)
