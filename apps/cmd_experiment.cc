@@ -627,7 +627,7 @@ void addExperimentCommand(CLI::App& app, int* exit_code) {
   CLI::App* fa = cmd->add_subcommand(
       "faults",
       "Fault injection (issue 7): the rendered sequence with dropped IMU samples and frames, "
-      "repeated or out-of-order timestamps, NaN readings, black and blurred frames, "
+      "repeated or out-of-order timestamps, NaN readings, black, blurred and frozen frames, "
       "camera-IMU time offsets, a 3 g shock, a runaway bias, a 30 s static start and pure "
       "rotation, each checked against its expected outcome. "
       "Exit 1 if any case did not behave as expected.");

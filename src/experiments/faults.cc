@@ -148,6 +148,17 @@ std::vector<FaultCase> standardFaultCases(double T) {
                  },
                  ms >= 20 ? 1.0 : 0.6, 0, "", true, 0.0, 0});
   }
+  c.push_back({"frames_frozen",
+               fmt::format("the camera repeats one image (byte for byte) for 1 s from {:.1f} s: a stalled driver", 0.55 * T),
+               "not taken for rest (no zero-velocity update: the IMU moves); the image "
+               "contradicts the IMU: detected as divergence, re-initialised",
+               [T](SensorStreams& s) {
+                 const Timestamp a = at(T, 0.55);
+                 editFrames(s, a + secondsToNs(0.05), a + secondsToNs(1.0), Edit::kRepeat);
+               },
+               // Measured (seed 1, 20 s): "diverged" at 11.20 s, initialised again at
+               // 14.05 s, ATE after it 0.251 m.
+               0.5, 0, "diverged", true, 0.55 * T, 1});
   c.push_back({"shock_3g", fmt::format("a 3 g accelerometer spike for 10 ms at {:.1f} s", 0.5 * T),
                "keeps running; the estimate absorbs the spike without NaN",
                [T](SensorStreams& s) {
@@ -266,6 +277,7 @@ FaultOutcome runFaultCase(const FaultRunParams& params, const FaultCase& fault) 
   std::vector<RestFrame> rest;  // frames estimated in the rest interval, this initialisation
   std::size_t k = 0;
   int reinits = 0;
+  GrayImage img;  // the last image handed out (kRepeat hands it out again)
   try {
     for (std::size_t i = 0; i < s.t_ns.size(); ++i) {
       for (; k < s.imu.size() && s.imu[k].t_ns <= s.t_ns[i]; ++k) {
@@ -276,10 +288,11 @@ FaultOutcome runFaultCase(const FaultRunParams& params, const FaultCase& fault) 
         }
       }
       const bool blur = s.edit[i] == SensorStreams::ImageEdit::kBlur;
-      GrayImage img = (blur ? blurring_renderer : renderer)
-                          .render(scene, sim::cameraPose(sc, s.render_t_ns[i]),
-                                  sim::frameNoiseSeed(sp.seed,
-                                                      static_cast<std::int64_t>(i)));
+      if (s.edit[i] != SensorStreams::ImageEdit::kRepeat || img.pixels.empty()) {
+        img = (blur ? blurring_renderer : renderer)
+                  .render(scene, sim::cameraPose(sc, s.render_t_ns[i]),
+                          sim::frameNoiseSeed(sp.seed, static_cast<std::int64_t>(i)));
+      }
       if (s.edit[i] == SensorStreams::ImageEdit::kBlack) {
         std::fill(img.pixels.begin(), img.pixels.end(), std::uint8_t{0});
       }
@@ -398,6 +411,16 @@ void judgeFaultOutcome(const FaultCase& fault, FaultOutcome* o) {
                       ? fmt::format("initialised after {:.2f} s, expected by {:.2f} s",
                                     *o->initialized_after_s, fault.max_initialized_after_s)
                       : std::string("never initialised"));
+  }
+  // A zero-velocity update outside the interval in which the body is still holds a moving
+  // estimate back: a false rest.
+  for (std::size_t k = 0; k < o->events.size(); ++k) {
+    const bool rest_event = o->events[k].find("at rest: zero-velocity") != std::string::npos;
+    const double t = o->event_t_s[k];
+    if (rest_event && !(t >= fault.rest_from_s && t < fault.rest_to_s)) {
+      why.push_back(fmt::format("zero-velocity updates at {:.2f} s, where the body moves", t));
+      break;
+    }
   }
   if (fault.rest_to_s > fault.rest_from_s) {
     if (o->rest_frames == 0) {

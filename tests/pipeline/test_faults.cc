@@ -133,6 +133,14 @@ TEST(Faults, AStaticStartInitialisesAtRestHoldsStillAndMovesOff) {
   EXPECT_EQ(r.reinitializations, 0);
   EXPECT_GT(r.rest_frames, 60);  // 20 Hz from about 1 s to 5 s
   EXPECT_LE(r.rest_drift_m, c.max_rest_drift_m);
+  // The verdict catches a zero-velocity update where the body moves: the same outcome,
+  // judged as if the body had never been still, fails.
+  FaultCase moving = c;
+  moving.rest_from_s = moving.rest_to_s = 0.0;
+  FaultOutcome judged = r;
+  judgeFaultOutcome(moving, &judged);
+  EXPECT_FALSE(judged.passed);
+  EXPECT_NE(judged.verdict.find("zero-velocity updates at"), std::string::npos) << judged.verdict;
 }
 
 // Pure rotation after an initialisation in flight (`pure_rotation`, shortened): the body

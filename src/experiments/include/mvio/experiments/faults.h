@@ -23,7 +23,8 @@ struct SensorStreams {
   std::vector<ImuSample> imu;
   std::vector<Timestamp> t_ns;
   std::vector<Timestamp> render_t_ns;
-  enum class ImageEdit { kNone, kBlack, kBlur };
+  /// kRepeat: the previous frame's image again, byte for byte (a stalled camera driver).
+  enum class ImageEdit { kNone, kBlack, kBlur, kRepeat };
   std::vector<ImageEdit> edit;
 };
 
