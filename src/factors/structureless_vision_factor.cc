@@ -30,7 +30,7 @@ StructurelessVisionFactor::StructurelessVisionFactor(std::vector<Key> pose_keys,
               "a landmark is observed at most once per keyframe");
 }
 
-StructurelessVisionFactor::Linearization StructurelessVisionFactor::linearizeFull(
+StructurelessVisionFactor::Blocks StructurelessVisionFactor::linearizeBlocks(
     const Values& x) const {
   const std::size_t n = xy_.size();
   std::vector<Pose3> T_w_b(n), T_w_c(n);
@@ -38,14 +38,14 @@ StructurelessVisionFactor::Linearization StructurelessVisionFactor::linearizeFul
     T_w_b[i] = x.at<Pose3>(keys()[i]);
     T_w_c[i] = T_w_b[i] * T_b_c_;
   }
-  Linearization L;
-  L.landmark = triangulate(T_w_c, xy_, options_);
-  if (!L.landmark.valid()) return L;
-  const Vec3& p = L.landmark.p_w;
+  Blocks B;
+  B.landmark = triangulate(T_w_c, xy_, options_);
+  if (!B.landmark.valid()) return B;
+  const Vec3& p = B.landmark.p_w;
   const Mat3 R_cb = T_b_c_.rotation().matrix().transpose();
-  L.e.resize(2 * n);
-  L.F = MatX::Zero(2 * n, 6 * n);
-  L.E.resize(2 * n, 3);
+  B.F.resize(n);
+  B.E.resize(n);
+  B.e.resize(n);
   const double w = 1.0 / sigma_;
   for (std::size_t i = 0; i < n; ++i) {
     const Mat3 R_bw = T_w_b[i].rotation().matrix().transpose();
@@ -55,11 +55,29 @@ StructurelessVisionFactor::Linearization StructurelessVisionFactor::linearizeFul
     MatRC<2, 3> Jpi;  // d (x/z, y/z) / d p_c
     Jpi << iz, 0.0, -pc.x() * iz * iz, 0.0, iz, -pc.y() * iz * iz;
     const MatRC<2, 3> JpiR = w * (Jpi * R_cb);
-    L.e.segment<2>(2 * i) = w * (Vec2(pc.x() * iz, pc.y() * iz) - xy_[i]);
+    B.e[i] = w * (Vec2(pc.x() * iz, pc.y() * iz) - xy_[i]);
     // q(R Exp(dphi), t + R dt) = q + hat(q) dphi - dt.
-    L.F.block<2, 3>(2 * i, 6 * i) = JpiR * hat(q);
-    L.F.block<2, 3>(2 * i, 6 * i + 3) = -JpiR;
-    L.E.block<2, 3>(2 * i, 0) = JpiR * R_bw;
+    B.F[i].leftCols<3>() = JpiR * hat(q);
+    B.F[i].rightCols<3>() = -JpiR;
+    B.E[i] = JpiR * R_bw;
+  }
+  return B;
+}
+
+StructurelessVisionFactor::Linearization StructurelessVisionFactor::linearizeFull(
+    const Values& x) const {
+  const std::size_t n = xy_.size();
+  const Blocks B = linearizeBlocks(x);
+  Linearization L;
+  L.landmark = B.landmark;
+  if (!L.landmark.valid()) return L;
+  L.e.resize(2 * n);
+  L.F = MatX::Zero(2 * n, 6 * n);
+  L.E.resize(2 * n, 3);
+  for (std::size_t i = 0; i < n; ++i) {
+    L.e.segment<2>(2 * i) = B.e[i];
+    L.F.block<2, 6>(2 * i, 6 * i) = B.F[i];
+    L.E.block<2, 3>(2 * i, 0) = B.E[i];
   }
   return L;
 }
@@ -94,41 +112,47 @@ VecX StructurelessVisionFactor::unwhitenedError(const Values& x, std::vector<Mat
 
 bool StructurelessVisionFactor::linearizeHessian(const Values& x, MatX* H, VecX* g) const {
   const std::size_t n = xy_.size();
-  const Linearization L = linearizeFull(x);
-  last_ = L.landmark;
-  H->setZero(6 * n, 6 * n);
-  g->setZero(6 * n);
-  if (!L.landmark.valid()) return true;  // no information
+  const Blocks B = linearizeBlocks(x);
+  last_ = B.landmark;
+  if (!B.landmark.valid()) {  // no information
+    H->setZero(6 * n, 6 * n);
+    g->setZero(6 * n);
+    return true;
+  }
   Mat3 EtE = Mat3::Zero();
   Vec3 Ete = Vec3::Zero();
   std::vector<MatRC<6, 3>> FtE(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const auto Ei = L.E.block<2, 3>(2 * i, 0);
-    const auto Fi = L.F.block<2, 6>(2 * i, 6 * i);
-    const auto ei = L.e.segment<2>(2 * i);
-    EtE += Ei.transpose() * Ei;
-    Ete += Ei.transpose() * ei;
-    FtE[i] = Fi.transpose() * Ei;
-    H->block<6, 6>(6 * i, 6 * i) = Fi.transpose() * Fi;
-    g->segment<6>(6 * i) = -(Fi.transpose() * ei);
+    EtE += B.E[i].transpose() * B.E[i];
+    Ete += B.E[i].transpose() * B.e[i];
+    FtE[i] = B.F[i].transpose() * B.E[i];
   }
   const Mat3 M = EtE.inverse();
   const Vec3 MEte = M * Ete;
+  // Every block is written once (no zeroing of the 6n x 6n matrix first); the upper
+  // triangle is the transpose of the lower one.
+  H->resize(6 * n, 6 * n);
+  g->resize(6 * n);
   for (std::size_t i = 0; i < n; ++i) {
     const MatRC<6, 3> FtEM = FtE[i] * M;
-    g->segment<6>(6 * i) += FtE[i] * MEte;
-    for (std::size_t j = 0; j < n; ++j) {
-      H->block<6, 6>(6 * i, 6 * j) -= FtEM * FtE[j].transpose();
+    g->segment<6>(6 * i) = FtE[i] * MEte - B.F[i].transpose() * B.e[i];
+    for (std::size_t j = 0; j < i; ++j) {
+      const Mat6 Hij = -FtEM * FtE[j].transpose();
+      H->block<6, 6>(6 * i, 6 * j) = Hij;
+      H->block<6, 6>(6 * j, 6 * i) = Hij.transpose();
     }
+    H->block<6, 6>(6 * i, 6 * i) = B.F[i].transpose() * B.F[i] - FtEM * FtE[i].transpose();
   }
   if (robustLoss().type != RobustLoss::Type::kNone) {
     // ||E_perp^T e||^2 = e^T e - (E^T e)^T M (E^T e).
-    const double e2 = std::max(0.0, L.e.squaredNorm() - Ete.dot(MEte));
+    double ete = 0.0;
+    for (const Vec2& ei : B.e) ete += ei.squaredNorm();
+    const double e2 = std::max(0.0, ete - Ete.dot(MEte));
     const double w = robustLoss().weight(std::sqrt(e2));
     *H *= w;
     *g *= w;
   }
-  if (!H->allFinite() || !g->allFinite()) {
+  if (!std::isfinite(H->sum()) || !std::isfinite(g->sum())) {  // a NaN or inf anywhere
     last_.status = TriangulationStatus::kDegenerate;
     H->setZero();
     g->setZero();

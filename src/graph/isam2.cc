@@ -176,7 +176,11 @@ std::vector<Key> Isam2::rootFrontals(Key key) const {
 bool Isam2::linearizeFactor(std::size_t i, std::string* why) {
   const auto& f = graph_.factors()[i];
   auto h = std::make_shared<HessianFactor>();
-  if (!f->linearizeHessian(theta_, &h->H, &h->g) || !h->H.allFinite() || !h->g.allFinite()) {
+  // A NaN or infinity anywhere makes the sum non-finite (as would an overflow of the sum,
+  // beyond 1e308: not a usable factor either); one add per entry, where allFinite() costs a
+  // subtraction and a comparison, on every factor linearised.
+  if (!f->linearizeHessian(theta_, &h->H, &h->g) || !std::isfinite(h->H.sum()) ||
+      !std::isfinite(h->g.sum())) {
     *why = fmt::format("factor {} on {} is not finite at the linearisation point", i,
                        f->keysToString());
     return false;

@@ -54,6 +54,16 @@ class StructurelessVisionFactor : public Factor {
   Linearization linearizeFull(const Values& x) const;
 
  private:
+  /// The same per observation: F_i (2x6), E_i (2x3) and e_i, without the dense 2n x 6n F
+  /// (mostly zeros) that linearizeHessian does not need.
+  struct Blocks {
+    TriangulationResult landmark;
+    std::vector<MatRC<2, 6>> F;
+    std::vector<MatRC<2, 3>> E;
+    std::vector<Vec2> e;
+  };
+  Blocks linearizeBlocks(const Values& x) const;
+
   std::vector<Vec2> xy_;
   double sigma_;
   Pose3 T_b_c_;
