@@ -288,21 +288,32 @@ Matches syntheticMatches(const SO3& R_prev_cur, const Vec3& p_prev_cur, int n, d
   const Mat3 R_cp = R_prev_cur.matrix().transpose();
   const Vec3 t_cp = -(R_cp * p_prev_cur);  // x_cur = R_cp x_prev + t_cp
   while (static_cast<int>(m.prev.size()) < n) {
-    const Vec3 X(U(rng) * 0.7, U(rng) * 0.5, 1.0);
+    // The draws in a fixed order (the one g++ chose for the unsequenced arguments), so
+    // that every compiler makes the same matches.
+    const double uy = U(rng), ux = U(rng);
+    const Vec3 X(ux * 0.7, uy * 0.5, 1.0);
     const Vec3 P = X * (7.0 + 5.0 * U(rng));
     const Vec3 Q = R_cp * P + t_cp;
     if (Q.z() < 0.5) continue;
     Vec2 a = P.head<2>() / P.z(), b = Q.head<2>() / Q.z();
     if (std::abs(b.x()) > 0.8 || std::abs(b.y()) > 0.55) continue;
-    a += Vec2(N(rng), N(rng));
-    b += Vec2(N(rng), N(rng));
+    const auto n2 = [&] {
+      const double y = N(rng), x = N(rng);
+      return Vec2(x, y);
+    };
+    a += n2();
+    b += n2();
     const bool out = static_cast<double>(m.prev.size()) < outliers * n;
     if (out) {
       // Across the epipolar line l = t x (R a) (pure rotation: any direction).
       const Vec3 l = t_cp.cross(R_cp * Vec3(a.x(), a.y(), 1.0));
-      Vec2 dir = l.head<2>().norm() > 1e-12 ? Vec2(l.head<2>().normalized())
-                                            : Vec2(Vec2(U(rng), U(rng)).normalized());
-      b += dir * ((3.0 + 17.0 * (0.5 + 0.5 * U(rng))) / 450.0) * (U(rng) < 0 ? -1.0 : 1.0);
+      Vec2 dir = Vec2(l.head<2>().normalized());
+      if (!(l.head<2>().norm() > 1e-12)) {
+        const double y = U(rng), x = U(rng);
+        dir = Vec2(x, y).normalized();
+      }
+      const double sign = U(rng) < 0 ? -1.0 : 1.0;
+      b += dir * ((3.0 + 17.0 * (0.5 + 0.5 * U(rng))) / 450.0) * sign;
     }
     m.prev.push_back(a);
     m.cur.push_back(b);
