@@ -27,8 +27,12 @@ SimulatedImu simulateImu(const Trajectory& trajectory, const ImuSimOptions& o) {
     const Timestamp t_ns = o.t0_ns + std::llround(static_cast<double>(k) * 1e9 / o.rate_hz);
     if (k > 0 && o.bias_random_walk) {
       const double dt = nsToSeconds(t_ns - out.samples.back().t_ns);
-      bias = ImuBias(bias.gyro() + std::sqrt(o.params.gyroBiasStepVariance(dt)) * randn3(),
-                     bias.acc() + std::sqrt(o.params.accelBiasStepVariance(dt)) * randn3());
+      // The accelerometer's walk drawn first, then the gyroscope's: the order g++ chose for
+      // the two unsequenced constructor arguments these draws used to be.
+      const Vec3 walk_a = randn3();
+      const Vec3 walk_g = randn3();
+      bias = ImuBias(bias.gyro() + std::sqrt(o.params.gyroBiasStepVariance(dt)) * walk_g,
+                     bias.acc() + std::sqrt(o.params.accelBiasStepVariance(dt)) * walk_a);
     }
     const TrajectorySample s = trajectory.at(nsToSeconds(t_ns - o.t0_ns));
     ImuSample m;

@@ -31,8 +31,11 @@ PoseGraph randomPoseGraph(int n, std::uint64_t seed) {
   testing::Random rng(seed);
   std::vector<Pose3> truth{Pose3()};
   for (int i = 1; i < n; ++i) {
-    truth.push_back(truth.back() *
-                    Pose3(SO3::exp(rng.normal3(0.2)), Vec3(1.0, 0.0, 0.0) + rng.normal3(0.1)));
+    // The translation drawn first (the order g++ chose for the unsequenced arguments): the
+    // same graph with every compiler.
+    const Vec3 dt = rng.normal3(0.1);
+    const Vec3 dphi = rng.normal3(0.2);
+    truth.push_back(truth.back() * Pose3(SO3::exp(dphi), Vec3(1.0, 0.0, 0.0) + dt));
   }
   const NoiseModel noise =
       NoiseModel::diagonal((VecX(6) << 0.01, 0.01, 0.01, 0.05, 0.05, 0.05).finished());
