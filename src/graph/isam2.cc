@@ -58,7 +58,6 @@ using Clique = Isam2::Clique;
 
 double infNorm(const VecX& v) { return v.size() ? v.cwiseAbs().maxCoeff() : 0.0; }
 
-// Adds `f` into the dense system (H, g) whose blocks are at `offset` of each key.
 // Adds a factor into the lower triangle of H (block rows at or below block columns) and g:
 // elimination reads only the lower triangle. The offsets are looked up once per key, and the
 // common 6x6 (pose) blocks are added at a fixed size: a structureless factor over n poses
