@@ -5,7 +5,8 @@
 #
 #   bash scripts/sanitize.sh            # after bash scripts/setup.sh (it installs clang)
 #
-# About 15-20 minutes to build on 2 cores and 10 to run: not part of the default test run.
+# About 10-20 minutes to build from scratch on 2 cores and over an hour to run (the rendered
+# fault-injection tests take about 6 minutes each under ASan): not part of the default test run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=build-asan
