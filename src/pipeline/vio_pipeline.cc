@@ -108,14 +108,20 @@ void VioPipeline::startEstimator(const std::vector<PendingKeyframe>& window,
   out->keyframe = true;
 }
 
-bool VioPipeline::imageStill(Timestamp t_ns) const {
-  const Timestamp from = t_ns - secondsToNs(params_.static_init.window_s);
+std::optional<int> VioPipeline::stillFrames(Timestamp from, Timestamp to) const {
   int n = 0;
-  for (auto it = flow_.rbegin(); it != flow_.rend() && it->first >= from; ++it, ++n) {
-    if (it->second > params_.static_max_flow_px) return false;
+  for (auto it = flow_.rbegin(); it != flow_.rend() && it->first >= from; ++it) {
+    if (it->first > to) continue;
+    if (it->second > params_.static_max_flow_px) return std::nullopt;
+    ++n;
   }
+  return n;
+}
+
+bool VioPipeline::imageStill(Timestamp t_ns) const {
+  const auto n = stillFrames(t_ns - secondsToNs(params_.static_init.window_s), t_ns);
   // Enough frames to judge: at least half the window at 10 Hz.
-  return n >= static_cast<int>(5.0 * params_.static_init.window_s);
+  return n && *n >= static_cast<int>(5.0 * params_.static_init.window_s);
 }
 
 bool VioPipeline::atRest(const frontend::FrameResult& f) const {
@@ -133,13 +139,8 @@ bool VioPipeline::atRest(const frontend::FrameResult& f) const {
   const auto mid = moved.begin() + static_cast<std::ptrdiff_t>(moved.size() / 2);
   std::nth_element(moved.begin(), mid, moved.end());
   if (*mid > params_.static_max_flow_px) return false;
-  int frames = 0;
-  for (auto it = flow_.rbegin(); it != flow_.rend() && it->first > from; ++it) {
-    if (it->first > to) continue;
-    if (it->second > params_.static_max_flow_px) return false;
-    ++frames;
-  }
-  if (frames < 2) return false;
+  const auto frames = stillFrames(from + 1, to);  // the frames after the keyframe
+  if (!frames || *frames < 2) return false;
   // The static start's test on the interval's IMU (from the sample at or before `from`).
   auto it = std::upper_bound(imu_.begin(), imu_.end(), from,
                              [](Timestamp t, const ImuSample& x) { return t < x.t_ns; });

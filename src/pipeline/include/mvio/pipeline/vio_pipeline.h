@@ -139,6 +139,9 @@ class VioPipeline {
   Timestamp lost_since_ = -1;
   std::unordered_map<std::uint64_t, Vec2> prev_uv_;  ///< last frame's features
   std::vector<std::pair<Timestamp, double>> flow_;   ///< median flow per frame [px]
+  /// The frames in [from, to] if each one's median flow is within static_max_flow_px,
+  /// nothing if one moved.
+  std::optional<int> stillFrames(Timestamp from, Timestamp to) const;
   bool imageStill(Timestamp t_ns) const;
   /// Whether the body was at rest from the last keyframe to frame `f`: every frame since
   /// still (median flow within static_max_flow_px), the median feature displacement from the
