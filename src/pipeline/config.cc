@@ -161,6 +161,9 @@ std::vector<Param> table(RunConfig& c) {
           "a landmark is used once it is seen from this many keyframes");
   integer("vision", "max_observations", &e.max_observations, 0, 100000, "keyframes",
           "a landmark's factor uses at most its this many latest observations (0: all)");
+  integer("vision", "segment_observations", &e.segment_observations, 0, 100000, "keyframes",
+          "a landmark's factor is kept unchanged once it spans this many keyframes, and its "
+          "later observations start a new factor (0: one factor per landmark)");
   integer("vision", "triangulation_iterations", &e.triangulation.refinement_iterations, 0, 100, "",
           "Gauss-Newton refinements of each triangulated point");
 

@@ -122,6 +122,13 @@ KeyframeEstimate Estimator::addKeyframe(
   std::vector<std::uint64_t> added_for;
   for (const VisualObservation& o : obs) {
     Landmark& l = landmarks_[o.landmark];
+    if (params_.segment_observations > 0 && l.factor &&
+        l.poses.size() >= static_cast<std::size_t>(params_.segment_observations)) {
+      // The segment is full: its factor stays in the graph as it is; a new one begins here.
+      l.poses.clear();
+      l.xy.clear();
+      l.factor.reset();
+    }
     l.poses.push_back(X(j));
     l.xy.push_back(o.xy);
     if (l.poses.size() < static_cast<std::size_t>(params_.min_observations)) continue;

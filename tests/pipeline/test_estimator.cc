@@ -1,5 +1,8 @@
 // The estimator end to end on a short simulated sequence (the paper's scenario, known data
 // association): accuracy against the truth, a sane NEES, determinism, and bad input.
+#include <algorithm>
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include <mvio/core/error.h>
@@ -99,6 +102,78 @@ TEST(Estimator, RefusesOutOfOrderInput) {
   for (std::size_t k = 2; k <= 100; ++k) est.addImu(sc.imu.samples[k]);
   EXPECT_NO_THROW(est.addKeyframe(sc.imu.samples[100].t_ns, {}));
   EXPECT_THROW(est.addKeyframe(sc.imu.samples[50].t_ns, {}), InputError);  // backwards
+}
+
+// Track segments: with segment_observations = K no structureless factor spans more than K
+// keyframes, each observation enters at most one factor (the segments are disjoint, so
+// nothing is counted twice), and the updates touch fewer variables than with one factor per
+// landmark, at a small cost in accuracy. Keyframes every 0.2 s, so that tracks span many.
+struct SegmentRun {
+  std::size_t widest = 0, observations = 0, factors = 0;
+  double median_reeliminated = 0.0, position_rmse_m = 0.0, mean_nees = 0.0;
+};
+SegmentRun runSegmented(const sim::VioScenario& sc, int segment) {
+  EstimatorParams p = paramsFor(sc);
+  p.segment_observations = segment;
+  Estimator est(p, sc.frames.front().t_ns, sc.truth(sc.frames.front().t_ns),
+                sc.trueBias(sc.frames.front().t_ns));
+  const auto observations = [](const sim::CameraFrame& f) {
+    std::vector<VisualObservation> obs;
+    for (const auto& o : f.observations) obs.push_back({o.track, o.xy});
+    return obs;
+  };
+  est.observeFirst(observations(sc.frames.front()));
+  std::vector<double> reeliminated;
+  SegmentRun run;
+  double se = 0.0;
+  std::size_t k = 0, n = 0;
+  for (std::size_t f = 4; f < sc.frames.size(); f += 4) {
+    while (k < sc.imu.samples.size() && sc.imu.samples[k].t_ns <= sc.frames[f].t_ns) {
+      est.addImu(sc.imu.samples[k++]);
+    }
+    const KeyframeEstimate e = est.addKeyframe(sc.frames[f].t_ns, observations(sc.frames[f]));
+    reeliminated.push_back(e.update.variables_reeliminated);
+    const KeyframeError err = scoreKeyframe(e, sc);
+    se += err.position_m * err.position_m;
+    run.mean_nees += err.nees;
+    ++n;
+  }
+  run.position_rmse_m = std::sqrt(se / static_cast<double>(n));
+  run.mean_nees /= static_cast<double>(n);
+  std::sort(reeliminated.begin(), reeliminated.end());
+  run.median_reeliminated = reeliminated[reeliminated.size() / 2];
+  for (const auto& f : est.solver().factors().factors()) {
+    const auto* sv = dynamic_cast<const StructurelessVisionFactor*>(f.get());
+    if (!sv) continue;
+    run.widest = std::max(run.widest, sv->numObservations());
+    run.observations += sv->numObservations();
+    ++run.factors;
+  }
+  return run;
+}
+
+TEST(Estimator, TrackSegmentsBoundTheFactorsAndCountEachObservationOnce) {
+  const sim::VioScenario sc = shortScenario();
+  const SegmentRun whole = runSegmented(sc, 0), segmented = runSegmented(sc, 10);
+  std::cout << "one factor per landmark: widest " << whole.widest << ", " << whole.factors
+            << " factors of " << whole.observations << " observations, median "
+            << whole.median_reeliminated << " variables re-eliminated, RMSE "
+            << whole.position_rmse_m << " m, NEES " << whole.mean_nees << "\nsegments of 10: widest "
+            << segmented.widest << ", " << segmented.factors << " factors of "
+            << segmented.observations << " observations, median "
+            << segmented.median_reeliminated << ", RMSE " << segmented.position_rmse_m
+            << " m, NEES " << segmented.mean_nees << "\n";
+  ASSERT_GT(whole.widest, 20u);  // the tracks are long enough for the test to mean something
+  EXPECT_LE(segmented.widest, 10u);
+  EXPECT_GT(segmented.factors, whole.factors);
+  // Disjoint segments: no more observations than one factor per landmark holds; only a
+  // track's last single observation (a segment of one) is left out.
+  EXPECT_LE(segmented.observations, whole.observations);
+  EXPECT_GE(segmented.observations, 0.9 * static_cast<double>(whole.observations));
+  EXPECT_LT(segmented.median_reeliminated, 0.75 * whole.median_reeliminated);
+  EXPECT_LT(segmented.position_rmse_m, 1.5 * whole.position_rmse_m);
+  EXPECT_GT(segmented.mean_nees, 1.0);
+  EXPECT_LT(segmented.mean_nees, 20.0);
 }
 
 TEST(MonteCarlo, ChiSquareQuantilesMatchTables) {

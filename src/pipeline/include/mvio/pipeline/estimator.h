@@ -48,6 +48,16 @@ struct EstimatorParams {
   /// A landmark's factor uses at most its this many latest observations (0: all). Long
   /// tracks otherwise tie every keyframe they span into each update.
   int max_observations = 0;
+  /// Track segments (0: off): once a landmark's factor spans this many keyframes it is kept
+  /// as it is and never replaced again, and the landmark's later observations start a new
+  /// factor (disjoint observations, so nothing is counted twice; what is lost is only that
+  /// the segments see the same point). Each keyframe then touches only the keyframes of the
+  /// open segments, instead of every keyframe a long track reaches back to. On MH_05 16
+  /// takes the back-end median from 6.6 to 3.9 ms (the smoothed ATE 0.035 -> 0.019 m, the
+  /// every-frame ATE 0.115 -> 0.121 m); tracks on the simulated scenario with 0.5 s
+  /// keyframes are shorter than 16, so the Monte Carlo experiment is unchanged
+  /// (docs/benchmarks.md, "Track segments").
+  int segment_observations = 16;
   /// Extra iSAM2 steps (relinearise and solve, no new factors) after each keyframe's update:
   /// one Gauss-Newton step from the IMU prediction can leave the estimate short of the
   /// optimum its covariance describes.
