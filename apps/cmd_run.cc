@@ -123,21 +123,6 @@ struct RunOptions {
   bool known_association = false;
 };
 
-/// The simulated truth (pose, velocity, bias) at every IMU sample.
-Trajectory scenarioGroundTruth(const sim::VioScenario& sc) {
-  Trajectory gt;
-  for (std::size_t k = 0; k < sc.imu.samples.size(); ++k) {
-    TrajectoryState g;
-    g.t_ns = sc.imu.samples[k].t_ns;
-    const NavState x = sc.truth(g.t_ns);
-    g.T_w_b = x.pose();
-    g.has_velocity_bias = true;
-    g.v_w = x.velocity();
-    g.bias = sc.imu.true_bias[k];
-    gt.push_back(g);
-  }
-  return gt;
-}
 
 /// The process's resident memory [MB] (Linux /proc/self/statm), or NaN where unavailable.
 double residentMb() {

@@ -4,6 +4,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 
+#include <mvio/core/random.h>
 #include <mvio/experiments/euler_comparison.h>
 #include <mvio/imu/euler_preintegration.h>
 #include <mvio/imu/preintegration.h>
@@ -36,13 +37,8 @@ PreintegrationMonteCarlo preintegrationMonteCarlo(const ImuParams& imu, const Ve
     EulerPreintegratedImu e(imu);
     PreintegratedImu m(imu);
     for (int k = 0; k < steps; ++k) {
-      // z, y, x (as g++ evaluated the unsequenced arguments): the same with every compiler.
-      const auto randn3 = [&] {
-        const double z = n01(rng), y = n01(rng), x = n01(rng);
-        return Vec3(x, y, z);
-      };
-      const Vec3 nw = sg * randn3();
-      const Vec3 na = sa * randn3();
+      const Vec3 nw = sg * normal3ZYX(rng, n01);
+      const Vec3 na = sa * normal3ZYX(rng, n01);
       e.integrate(w + nw, a + na, dt);
       m.integrate(w + nw, a + na, dt);
     }

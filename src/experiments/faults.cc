@@ -9,6 +9,7 @@
 #include <mvio/core/assert.h>
 #include <mvio/core/error.h>
 #include <mvio/eval/trajectory_eval.h>
+#include <mvio/pipeline/sim_runner.h>
 #include <mvio/sim/renderer.h>
 
 namespace mvio {
@@ -354,13 +355,7 @@ FaultOutcome runFaultCase(const FaultRunParams& params, const FaultCase& fault) 
   }
 
   if (estimate.size() >= 2) {
-    Trajectory gt;
-    for (const auto& x : sc.imu.samples) {
-      TrajectoryState g;
-      g.t_ns = x.t_ns;
-      g.T_w_b = sc.truth(x.t_ns).pose();
-      gt.push_back(g);
-    }
+    const Trajectory gt = scenarioGroundTruth(sc);
     eval::EvalOptions eo;
     eo.alignment = eval::Alignment::kSe3;
     eo.segment_lengths_m = {1.0};

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <random>
 
+#include <mvio/core/random.h>
 #include <mvio/pipeline/sim_runner.h>
 
 namespace mvio {
@@ -29,12 +30,7 @@ std::pair<NavState, ImuBias> samplePriorMean(const sim::VioScenario& sc, const E
   // Its own stream, so the sensor noise of a seed is unchanged.
   std::mt19937_64 rng(sc.params.seed * 0x9E3779B97F4A7C15ULL + 0x51ED);
   std::normal_distribution<double> n01;
-  const auto draw = [&](double sigma) {
-    // Drawn in a fixed order (z, y, x: what g++ did with the unsequenced arguments before), so
-    // that every compiler makes the same draws.
-    const double nz = n01(rng), ny = n01(rng), nx = n01(rng);
-    return Vec3(sigma * nx, sigma * ny, sigma * nz);
-  };
+  const auto draw = [&](double sigma) -> Vec3 { return sigma * normal3ZYX(rng, n01); };
   Vec9 d;
   d << draw(p.prior_rotation_sigma), draw(p.prior_position_sigma), draw(p.prior_velocity_sigma);
   const Vec3 dbg = draw(p.prior_gyro_bias_sigma), dba = draw(p.prior_accel_bias_sigma);
@@ -66,6 +62,22 @@ Vec6 poseError(const Pose3& estimate, const Pose3& truth) {
   e << estimate.rotation().local(truth.rotation()),
       estimate.rotation().matrix().transpose() * (truth.translation() - estimate.translation());
   return e;
+}
+
+Trajectory scenarioGroundTruth(const sim::VioScenario& sc) {
+  Trajectory gt;
+  gt.reserve(sc.imu.samples.size());
+  for (std::size_t k = 0; k < sc.imu.samples.size(); ++k) {
+    TrajectoryState g;
+    g.t_ns = sc.imu.samples[k].t_ns;
+    const NavState x = sc.truth(g.t_ns);
+    g.T_w_b = x.pose();
+    g.has_velocity_bias = true;
+    g.v_w = x.velocity();
+    g.bias = sc.imu.true_bias[k];
+    gt.push_back(g);
+  }
+  return gt;
 }
 
 SimRunResult runSimulatedSequence(const sim::VioScenario& sc, const EstimatorParams& params,

@@ -2,6 +2,7 @@
 #include <random>
 
 #include <mvio/core/assert.h>
+#include <mvio/core/random.h>
 #include <mvio/sim/imu_simulator.h>
 
 namespace mvio::sim {
@@ -11,12 +12,7 @@ SimulatedImu simulateImu(const Trajectory& trajectory, const ImuSimOptions& o) {
               o.duration_s);
   std::mt19937_64 rng(o.seed);
   std::normal_distribution<double> n01(0.0, 1.0);
-  // z, y, x in this order (as g++ evaluated the unsequenced arguments before): the same
-  // draws with every compiler.
-  const auto randn3 = [&] {
-    const double z = n01(rng), y = n01(rng), x = n01(rng);
-    return Vec3(x, y, z);
-  };
+  const auto randn3 = [&] { return normal3ZYX(rng, n01); };
 
   SimulatedImu out;
   const auto n = static_cast<std::size_t>(std::floor(o.duration_s * o.rate_hz + 1e-9)) + 1;

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <mvio/core/random.h>
 #include <mvio/imu/preintegration.h>
 #include <mvio/sim/imu_simulator.h>
 
@@ -50,7 +51,7 @@ TEST(PreintegrationCovariance, MatchesMonteCarloOnTheCircleTrajectory) {
   for (int run = 0; run < kRuns; ++run) {
     PreintegratedImu noisy(o.params);
     for (std::size_t k = 0; k + 1 < s.size(); ++k) {
-      const Vec3 nw(n01(rng), n01(rng), n01(rng)), na(n01(rng), n01(rng), n01(rng));
+      const Vec3 nw = normal3ZYX(rng, n01), na = normal3ZYX(rng, n01);
       noisy.integrate(s[k].omega_b + sg * nw, s[k].acc_b + sa * na, dt);
     }
     // The generative model of Knowl 2: dR~ = dR Exp(dphi), dv~ = dv + delta_v, ...
@@ -98,7 +99,7 @@ TEST(PreintegrationCovariance, CombinedCovarianceWithAWalkingBiasMatchesMonteCar
   constexpr int kRuns = 10000;
   std::mt19937_64 rng(7);
   std::normal_distribution<double> n01;
-  const auto randn3 = [&] { return Vec3(n01(rng), n01(rng), n01(rng)); };
+  const auto randn3 = [&] { return normal3ZYX(rng, n01); };
   const double sg = o.params.gyro_noise_density / std::sqrt(dt);
   const double sa = o.params.accel_noise_density / std::sqrt(dt);
   const double sbg = std::sqrt(o.params.gyroBiasStepVariance(dt));

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <mvio/core/random.h>
 #include <mvio/pipeline/initialization.h>
 #include <mvio/pipeline/sim_runner.h>
 
@@ -25,11 +26,7 @@ std::vector<ImuSample> imuAtRest(const SO3& R_w_b, const Vec3& bg, int n, double
     ImuSample s;
     s.t_ns = 1'000'000'000LL + 5'000'000LL * k;
     const Vec3 wobble = shake * std::sin(0.3 * k);
-    // z, y, x drawn in this order (as g++ evaluated the unsequenced arguments).
-    const auto randn3 = [&] {
-      const double z = n01(rng), y = n01(rng), x = n01(rng);
-      return Vec3(x, y, z);
-    };
+    const auto randn3 = [&] { return normal3ZYX(rng, n01); };
     const Vec3 nw = randn3();
     s.omega_b = bg + wobble + noise * nw;
     s.acc_b = f + 10.0 * wobble + 10 * noise * randn3();

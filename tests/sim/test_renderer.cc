@@ -19,6 +19,7 @@
 #include <opencv2/video/tracking.hpp>
 
 #include <mvio/core/error.h>
+#include <mvio/core/random.h>
 #include <mvio/io/image_io.h>
 #include <mvio/sim/renderer.h>
 
@@ -347,7 +348,7 @@ TEST(Scene, IntersectInvertsTheProjection) {
   for (int k = 0; k < 1000; ++k) {
     const Vec3 o(3.0 * n01(rng), 3.0 * n01(rng), 2.0 + 0.5 * n01(rng));
     if (!scene.contains(o)) continue;
-    const Vec3 d = k < 3 ? Vec3::Unit(k) : Vec3(n01(rng), n01(rng), n01(rng));
+    const Vec3 d = k < 3 ? Vec3::Unit(k) : normal3ZYX(rng, n01);
     const auto hit = scene.intersect(o, d);
     ASSERT_TRUE(hit);
     EXPECT_LT((scene.pointAt(hit->surface, hit->st) - hit->point).norm(), 1e-9);

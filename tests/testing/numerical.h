@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <mvio/core/manifold.h>
+#include <mvio/core/random.h>
 #include <mvio/core/types.h>
 #include <mvio/geometry/so3.h>
 
@@ -66,12 +67,8 @@ class Random {
     return std::uniform_real_distribution<double>(lo, hi)(rng_);
   }
   double normal() { return n01_(rng_); }
-  /// z, y, x drawn in this order (as g++ evaluated the unsequenced arguments before): the
-  /// same draws with every compiler.
-  Vec3 normal3(double sigma = 1.0) {
-    const double z = normal(), y = normal(), x = normal();
-    return sigma * Vec3(x, y, z);
-  }
+  /// In a fixed order (normal3ZYX): the same draws with every compiler.
+  Vec3 normal3(double sigma = 1.0) { return sigma * normal3ZYX(rng_, n01_); }
   Vec3 unitVector() { return normal3().normalized(); }
   /// A rotation of angle in [lo, hi] about a random axis.
   SO3 rotation(double lo = 0.0, double hi = M_PI) {

@@ -6,6 +6,7 @@
 #include <utility>
 #include <vector>
 
+#include <mvio/io/trajectory_io.h>
 #include <mvio/pipeline/estimator.h>
 #include <mvio/sim/vio_scenario.h>
 
@@ -48,6 +49,10 @@ EstimatorParams estimatorParamsFor(const sim::VioScenario& scenario, EstimatorPa
 /// the position part as R_est^T (p_est - p_true); that flips the sign of the rotation-position
 /// cross-covariance and so changes the NEES of a correlated estimate (docs/conventions.md).
 Vec6 poseError(const Pose3& estimate, const Pose3& truth);
+
+/// The scenario's truth (pose, velocity, bias) at every IMU sample, as a ground-truth
+/// trajectory for eval::evaluate.
+Trajectory scenarioGroundTruth(const sim::VioScenario& scenario);
 
 /// The prior mean of a run: the true first state and bias perturbed by one draw from the
 /// prior covariance of `params` (seeded by the scenario's seed, on a stream of its own). A
