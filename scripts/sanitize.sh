@@ -19,4 +19,6 @@ bash scripts/build-lock cmake --build "$build" -j2
 # halt_on_error: the first report ends the test; abort_on_error gives ctest a failing exit.
 export ASAN_OPTIONS="halt_on_error=1:abort_on_error=1:detect_stack_use_after_return=1"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
+# The command-line tests wait this many times longer for a run (tests/testing/run_cli.h).
+export MVIO_TEST_TIME_SCALE=10
 ctest --test-dir "$build" --output-on-failure -j2 --timeout 1800

@@ -9,6 +9,7 @@
 #include <array>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <optional>
 #include <sstream>
@@ -24,6 +25,15 @@ struct CliResult {
   int status;       ///< exit code, -1 if it did not exit normally
   std::string out;  ///< stdout and stderr together
 };
+
+/// How much longer than on the normal build a test may wait for the command line:
+/// MVIO_TEST_TIME_SCALE (scripts/sanitize.sh sets it, as the sanitizers slow the runs several
+/// times over), 1 without it.
+inline double timeScale() {
+  const char* s = std::getenv("MVIO_TEST_TIME_SCALE");
+  const double f = s ? std::atof(s) : 1.0;
+  return f >= 1.0 ? f : 1.0;
+}
 
 /// Runs `command` in a shell (stderr merged into stdout).
 inline CliResult runShell(const std::string& command) {
@@ -94,8 +104,11 @@ class CliProcess {
   std::string err() const { return readFile(stderr_path_); }
 
   /// Waits until stdout contains `text` (true) or the child exits or `timeout` passes (false).
+  /// (`timeout` is scaled by timeScale().)
   bool waitForOutput(const std::string& text, std::chrono::duration<double> timeout) {
-    const auto end = std::chrono::steady_clock::now() + timeout;
+    const auto end = std::chrono::steady_clock::now() +
+                     std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                         timeout * timeScale());
     while (std::chrono::steady_clock::now() < end) {
       if (out().find(text) != std::string::npos) return true;
       if (poll()) return false;
@@ -105,9 +118,11 @@ class CliProcess {
   }
 
   /// Waits for the child to end: its exit code, -SIG if a signal killed it, nothing after
-  /// `timeout` (it is then still running).
+  /// `timeout` times timeScale() (it is then still running).
   std::optional<int> wait(std::chrono::duration<double> timeout) {
-    const auto end = std::chrono::steady_clock::now() + timeout;
+    const auto end = std::chrono::steady_clock::now() +
+                     std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                         timeout * timeScale());
     while (!poll() && std::chrono::steady_clock::now() < end) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
