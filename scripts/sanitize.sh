@@ -5,8 +5,8 @@
 #
 #   bash scripts/sanitize.sh            # after bash scripts/setup.sh (it installs clang)
 #
-# About 10-20 minutes to build from scratch on 2 cores and over an hour to run (the rendered
-# fault-injection tests take about 6 minutes each under ASan): not part of the default test run.
+# About 6-10 minutes to build on 2 cores and 35 minutes to run (the rendered fault-injection
+# tests take 4-8 minutes each under ASan): not part of the default test run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=build-asan

@@ -157,8 +157,9 @@ TEST(CliRunInterrupt, SigintStopsTheRenderedRunAndWritesWhatWasProcessed) {
                         (dir.path() / "stderr").string());
   ASSERT_TRUE(p.started());
   ASSERT_TRUE(p.waitForOutput(": initialised", std::chrono::seconds(30))) << p.out() << p.err();
-  // Some frames after initialisation (about 20 a second here, fewer on a loaded machine).
-  std::this_thread::sleep_for(std::chrono::seconds(2));
+  // Some frames after initialisation (about 20 a second here, fewer on a loaded machine;
+  // under the sanitizers a few a second, hence the scale).
+  std::this_thread::sleep_for(std::chrono::duration<double>(2.0 * testing::timeScale()));
   p.signal(SIGINT);
   const auto status = p.wait(std::chrono::seconds(30));
   ASSERT_TRUE(status.has_value()) << "still running 30 s after SIGINT";

@@ -22,6 +22,7 @@ double angleDeg(const Vec3& a, const Vec3& b) {
 
 struct PipelineRun {
   Trajectory online;
+  Trajectory smoothed;  ///< the keyframes' final estimates
   std::vector<FrameOutput> frames;
   std::optional<FrameOutput> first_initialized;
 };
@@ -46,6 +47,12 @@ PipelineRun runDataset(const Dataset& d, std::size_t max_frames = 1u << 30) {
       r.online.push_back(s);
     }
     r.frames.push_back(std::move(f));
+  }
+  for (const KeyframeEstimate& e : vio.keyframes()) {
+    TrajectoryState s;
+    s.t_ns = e.t_ns;
+    s.T_w_b = e.T_w_b;
+    r.smoothed.push_back(s);
   }
   return r;
 }
@@ -133,7 +140,7 @@ TEST(VioPipelineReal, StaticStartOfV1_01GivesGravityAndGyroBias) {
       << f.bias.gyro().transpose() << " vs " << gt.bias.gyro().transpose();
 }
 
-TEST(VioPipelineReal, Mh05InitialisesInFlightAndMeetsTheAccuracyTarget) {
+TEST(VioPipelineReal, Mh05InitialisesInFlightAndStaysNearTheTruth) {
   const std::string root = kData + "/euroc/MH_05_difficult_dev";
   if (!std::filesystem::exists(root)) GTEST_SKIP() << root << " is absent (../shared/data)";
   const Dataset d = openDataset(root);
@@ -148,6 +155,11 @@ TEST(VioPipelineReal, Mh05InitialisesInFlightAndMeetsTheAccuracyTarget) {
   // Issue 6's target is 0.10 m; measured 0.10-0.12 m depending on the configuration
   // (docs/benchmarks.md). This bound catches a regression, not the target.
   EXPECT_LE(e.ate_m.rmse, 0.15) << "over " << e.distance_m << " m";
+  // The smoothed keyframes: 0.019 m with track segments (0.035 m without); a back-end that
+  // lost the vision constraints drifts by decimetres.
+  const eval::EvalResult es = eval::evaluate(r.smoothed, d.ground_truth, o);
+  EXPECT_GE(r.smoothed.size(), 40u);
+  EXPECT_LE(es.ate_m.rmse, 0.05) << "over " << es.distance_m << " m";
 }
 
 }  // namespace
