@@ -275,7 +275,8 @@ static bool eliminate(const EliminationInput& in, Isam2::Elimination* out, std::
                       std::unordered_map<Key, int>* position);
 
 Isam2Result Isam2::update(const FactorGraph& new_factors, const Values& new_values,
-                          const std::vector<std::size_t>& remove_indices) {
+                          const std::vector<std::size_t>& remove_indices,
+                          const std::vector<Key>& relinearize) {
   Isam2Result result;
   const auto fail = [&](Isam2Status s, std::string msg) {
     result.status = s;
@@ -360,13 +361,17 @@ Isam2Result Isam2::update(const FactorGraph& new_factors, const Values& new_valu
         relin_keys.insert(k);
       }
     }
-    for (Key k : relin_keys) {
-      old_theta.copyEntry(k, theta_);
-      VecX& d = delta_.at(k).value;
-      relinearized.emplace_back(k, d);
-      theta_.retractInPlace(k, d);
-      d.setZero();
-    }
+  }
+  for (Key k : relinearize) {  // asked for by the caller, whatever the thresholds
+    const auto it = delta_.find(k);
+    if (it != delta_.end() && !it->second.value.isZero(0.0)) relin_keys.insert(k);
+  }
+  for (Key k : relin_keys) {
+    old_theta.copyEntry(k, theta_);
+    VecX& d = delta_.at(k).value;
+    relinearized.emplace_back(k, d);
+    theta_.retractInPlace(k, d);
+    d.setZero();
   }
   result.variables_relinearized = static_cast<int>(relin_keys.size());
   result.relinearized_keys.assign(relin_keys.begin(), relin_keys.end());

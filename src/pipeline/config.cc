@@ -186,6 +186,9 @@ std::vector<Param> table(RunConfig& c) {
           "into a prior and restart the smoother from it (0: keep every keyframe)");
   integer("isam2", "extra_steps", &e.extra_updates, 0, 20, "",
           "extra relinearise-and-solve steps after each keyframe's update");
+  integer("isam2", "relinearize_newest", &e.relinearize_newest, 0, 1000, "keyframes",
+          "relinearise the newest this many keyframes' states at every step, whatever the "
+          "thresholds (0: thresholds only)");
   flag("isam2", "enable_relinearization", &is.enable_relinearization,
        "relinearise variables whose update exceeds their threshold");
   // Per-type thresholds: [rotation x3, position x3] for poses, velocity x3, [gyro x3, accel x3]

@@ -148,7 +148,7 @@ KeyframeEstimate Estimator::addKeyframe(
                                          sigma, params_.T_b_c, options);
     added_for.push_back(o.landmark);
   }
-  const Isam2Result r = isam_->update(g, values, remove);
+  const Isam2Result r = isam_->update(g, values, remove, newestStates(i));
   if (!r.ok()) {
     for (const VisualObservation& o : obs) {  // undo the bookkeeping
       Landmark& l = landmarks_[o.landmark];
@@ -159,7 +159,7 @@ KeyframeEstimate Estimator::addKeyframe(
                      fmt::format("back-end update failed at keyframe {}: {}", j, r.message));
   }
   for (int k = 0; k < params_.extra_updates; ++k) {
-    const Isam2Result extra = isam_->update();
+    const Isam2Result extra = isam_->update({}, {}, {}, newestStates(j));
     if (!extra.ok()) {
       throw InputError("Estimator::addKeyframe", 0, "",
                        fmt::format("back-end step failed at keyframe {}: {}", j, extra.message));
@@ -191,6 +191,16 @@ KeyframeEstimate Estimator::addKeyframe(
   e.update_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return e;
+}
+
+std::vector<Key> Estimator::newestStates(std::size_t newest) const {
+  std::vector<Key> keys;
+  for (std::size_t d = 0; d < static_cast<std::size_t>(std::max(0, params_.relinearize_newest)) &&
+                          d <= newest && newest - d >= first_in_graph_;
+       ++d) {
+    keys.insert(keys.end(), {X(newest - d), V(newest - d), B(newest - d)});
+  }
+  return keys;
 }
 
 void Estimator::marginalizeAllButNewest() {

@@ -145,6 +145,38 @@ TEST(Isam2, PerTypeThresholdsDecideWhichVariablesAreRelinearised) {
   }
 }
 
+// Variables the caller names are relinearised whatever the thresholds (here out of reach):
+// exactly those with a non-zero Delta, their Delta moves into the linearisation point, and
+// the estimate is the same as before to first order (Theta (+) Delta is unchanged by the move).
+TEST(Isam2, NamedVariablesAreRelinearisedWhateverTheThresholds) {
+  testing::ChainOptions o;
+  o.keyframes = 10;
+  o.links_back = 3;
+  const testing::ImuChain chain = testing::makeImuChain(o);
+  Isam2Params p;
+  p.relinearize_skip = 1;
+  p.relinearize_threshold = 1e9;  // never by threshold
+  Isam2 isam(p);
+  for (int i = 0; i < o.keyframes; ++i) {
+    ASSERT_TRUE(isam.update(chain.factors[i], chain.initial[i]).ok());
+  }
+  const Key newest = X(o.keyframes - 1), older = V(o.keyframes - 2);
+  ASSERT_GT(isam.delta(newest).norm(), 1e-6);  // the initial values were off
+  const Pose3 before = isam.estimate<Pose3>(newest);
+  const double step = isam.delta(newest).norm();
+  const Isam2Result r = isam.update({}, {}, {}, {newest, older, Key(123456789)});
+  ASSERT_TRUE(r.ok()) << r.message;
+  EXPECT_EQ(r.relinearized_keys,
+            (std::vector<Key>{std::min(newest, older), std::max(newest, older)}));
+  // The linearisation point took the step; the new Delta is the next Gauss-Newton step,
+  // much smaller than the first.
+  const Pose3 theta = isam.linearizationPoint().at<Pose3>(newest);
+  EXPECT_LT((theta.translation() - before.translation()).norm(), 1e-12);
+  EXPECT_LT(isam.delta(newest).norm(), 0.1 * step);
+  // Nothing named: nothing relinearised.
+  EXPECT_EQ(isam.update().variables_relinearized, 0);
+}
+
 TEST(Isam2, MarginalCovarianceEqualsTheInverseBatchInformation) {
   testing::ChainOptions o;
   o.keyframes = 6;

@@ -82,10 +82,13 @@ class Isam2 {
   /// Adds `new_factors` (indices returned in the result, stable thereafter) and the
   /// variables `new_values` (initial estimates), removes the factors at `remove_indices`,
   /// and updates the estimate. Calling it with nothing new performs one more relinearisation
-  /// and solve step (useful to iterate to convergence).
+  /// and solve step (useful to iterate to convergence). The existing variables in
+  /// `relinearize` are relinearised whatever their thresholds (if their Delta is not zero),
+  /// before the new factors are linearised.
   Isam2Result update(const FactorGraph& new_factors = FactorGraph(),
                      const Values& new_values = Values(),
-                     const std::vector<std::size_t>& remove_indices = {});
+                     const std::vector<std::size_t>& remove_indices = {},
+                     const std::vector<Key>& relinearize = {});
 
   const Isam2Params& params() const { return params_; }
   /// New parameters for the following updates (e.g. a final full relinearisation).

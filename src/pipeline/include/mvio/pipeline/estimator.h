@@ -62,6 +62,13 @@ struct EstimatorParams {
   /// one Gauss-Newton step from the IMU prediction can leave the estimate short of the
   /// optimum its covariance describes.
   int extra_updates = 1;
+  /// Relinearise the states of the newest this many keyframes at every update and extra
+  /// step, whatever the thresholds (0: thresholds only). Their Delta is the largest and the
+  /// new factors are linearised at them, so stale points there make the estimate
+  /// overconfident: on the simulated Monte Carlo (50 runs) 2 gives an average NEES of 6.18
+  /// with every keyframe time inside the region (6.21 and 160 of 161 with 0), at about twice
+  /// the back-end time (docs/benchmarks.md, "Relinearising the newest keyframes").
+  int relinearize_newest = 0;
   /// One CombinedImuFactor per interval (the bias walks inside the interval and is
   /// correlated with the bias change), instead of an ImuFactor plus a BiasRandomWalkFactor
   /// that take the bias as constant between keyframes.
@@ -154,6 +161,8 @@ class Estimator {
     std::optional<std::size_t> factor;
   };
   void integrateUntil(Timestamp t_ns);
+  /// The state variables of keyframes newest, newest - 1, ... (relinearize_newest of them).
+  std::vector<Key> newestStates(std::size_t newest) const;
   /// Bounded memory: the newest state's joint marginal becomes the prior of a new graph.
   void marginalizeAllButNewest();
 
