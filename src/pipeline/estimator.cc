@@ -194,12 +194,11 @@ KeyframeEstimate Estimator::addKeyframe(
 }
 
 std::vector<Key> Estimator::newestStates(std::size_t newest) const {
+  // Keyframes first_in_graph_ .. newest are in the graph.
+  const std::size_t n = std::min(static_cast<std::size_t>(std::max(0, params_.relinearize_newest)),
+                                 newest + 1 - first_in_graph_);
   std::vector<Key> keys;
-  for (std::size_t d = 0; d < static_cast<std::size_t>(std::max(0, params_.relinearize_newest)) &&
-                          d <= newest && newest - d >= first_in_graph_;
-       ++d) {
-    keys.insert(keys.end(), {X(newest - d), V(newest - d), B(newest - d)});
-  }
+  for (std::size_t i = newest + 1 - n; i <= newest; ++i) keys.insert(keys.end(), {X(i), V(i), B(i)});
   return keys;
 }
 
