@@ -430,9 +430,7 @@ int runBiasExperiment(const BiasExperimentOptions& o) {
     const sim::CameraFrame& fr = sc.frames[f];
     while (k < sc.imu.samples.size() && sc.imu.samples[k].t_ns <= fr.t_ns)
       est.addImu(sc.imu.samples[k++]);
-    std::vector<VisualObservation> obs;
-    for (const auto& ob : fr.observations) obs.push_back({ob.track, ob.xy});
-    const KeyframeEstimate e = est.addKeyframe(fr.t_ns, obs);
+    const KeyframeEstimate e = est.addKeyframe(fr.t_ns, visualObservations(fr));
     const ImuBias tb = sc.trueBias(fr.t_ns);
     t.push_back(nsToSeconds(fr.t_ns));
     csv += fmt::format("{:.3f}", t.back());

@@ -64,6 +64,13 @@ Vec6 poseError(const Pose3& estimate, const Pose3& truth) {
   return e;
 }
 
+std::vector<VisualObservation> visualObservations(const sim::CameraFrame& frame) {
+  std::vector<VisualObservation> obs;
+  obs.reserve(frame.observations.size());
+  for (const auto& o : frame.observations) obs.push_back({o.track, o.xy});
+  return obs;
+}
+
 Trajectory scenarioGroundTruth(const sim::VioScenario& sc) {
   Trajectory gt;
   gt.reserve(sc.imu.samples.size());
@@ -90,11 +97,7 @@ SimRunResult runSimulatedSequence(const sim::VioScenario& sc, const EstimatorPar
                                      : std::pair{sc.truth(sc.frames.front().t_ns),
                                                  sc.trueBias(sc.frames.front().t_ns)};
   Estimator est(params, sc.frames.front().t_ns, x0, b0);
-  {
-    std::vector<VisualObservation> first;
-    for (const auto& o : sc.frames.front().observations) first.push_back({o.track, o.xy});
-    est.observeFirst(first);
-  }
+  est.observeFirst(visualObservations(sc.frames.front()));
   res.online.push_back(est.first());
   std::size_t k = 0;
   std::vector<double> ms;
@@ -107,10 +110,7 @@ SimRunResult runSimulatedSequence(const sim::VioScenario& sc, const EstimatorPar
     while (k < sc.imu.samples.size() && sc.imu.samples[k].t_ns <= fr.t_ns) {
       est.addImu(sc.imu.samples[k++]);
     }
-    std::vector<VisualObservation> obs;
-    obs.reserve(fr.observations.size());
-    for (const auto& o : fr.observations) obs.push_back({o.track, o.xy});
-    KeyframeEstimate e = est.addKeyframe(fr.t_ns, obs);
+    KeyframeEstimate e = est.addKeyframe(fr.t_ns, visualObservations(fr));
     ms.push_back(e.update_ms);
     if (on_keyframe) on_keyframe(e);
     res.online.push_back(std::move(e));

@@ -117,12 +117,7 @@ SegmentRun runSegmented(const sim::VioScenario& sc, int segment) {
   p.segment_observations = segment;
   Estimator est(p, sc.frames.front().t_ns, sc.truth(sc.frames.front().t_ns),
                 sc.trueBias(sc.frames.front().t_ns));
-  const auto observations = [](const sim::CameraFrame& f) {
-    std::vector<VisualObservation> obs;
-    for (const auto& o : f.observations) obs.push_back({o.track, o.xy});
-    return obs;
-  };
-  est.observeFirst(observations(sc.frames.front()));
+  est.observeFirst(visualObservations(sc.frames.front()));
   std::vector<double> reeliminated;
   SegmentRun run;
   double se = 0.0;
@@ -131,7 +126,7 @@ SegmentRun runSegmented(const sim::VioScenario& sc, int segment) {
     while (k < sc.imu.samples.size() && sc.imu.samples[k].t_ns <= sc.frames[f].t_ns) {
       est.addImu(sc.imu.samples[k++]);
     }
-    const KeyframeEstimate e = est.addKeyframe(sc.frames[f].t_ns, observations(sc.frames[f]));
+    const KeyframeEstimate e = est.addKeyframe(sc.frames[f].t_ns, visualObservations(sc.frames[f]));
     reeliminated.push_back(e.update.variables_reeliminated);
     const KeyframeError err = scoreKeyframe(e, sc);
     se += err.position_m * err.position_m;
@@ -206,9 +201,7 @@ TEST(Estimator, RestFactorsHoldAStateAtRest) {
     // accelerometer: zero), the rotation the truth.
     const ImuBias b0(sc.trueBias(0).gyro(), Vec3::Zero());
     Estimator est(p, 0, sc.truth(0), b0);
-    std::vector<VisualObservation> first;
-    for (const auto& o : sc.frames.front().observations) first.push_back({o.track, o.xy});
-    est.observeFirst(first);
+    est.observeFirst(visualObservations(sc.frames.front()));
     std::size_t k = 0;
     KeyframeEstimate e;
     for (std::size_t f = 10; f < sc.frames.size(); f += 10) {
@@ -216,9 +209,7 @@ TEST(Estimator, RestFactorsHoldAStateAtRest) {
       while (k < sc.imu.samples.size() && sc.imu.samples[k].t_ns <= fr.t_ns) {
         est.addImu(sc.imu.samples[k++]);
       }
-      std::vector<VisualObservation> obs;
-      for (const auto& o : fr.observations) obs.push_back({o.track, o.xy});
-      e = est.addKeyframe(fr.t_ns, obs, std::nullopt,
+      e = est.addKeyframe(fr.t_ns, visualObservations(fr), std::nullopt,
                           at_rest ? std::optional<AtRest>(AtRest{}) : std::nullopt);
       // Held at rest, the landmarks' rays stay consistent (no rotation drift to mismatch them).
       if (at_rest) {

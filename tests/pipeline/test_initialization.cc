@@ -80,7 +80,7 @@ AlignmentCase makeCase(const Vec3& gyro_bias, int keyframes, int every, double p
     const auto& f = c.sc.frames[static_cast<std::size_t>(k * every + 4)];
     WindowKeyframe w;
     w.t_ns = f.t_ns;
-    for (const auto& o : f.observations) w.observations.push_back({o.track, o.xy});
+    w.observations = visualObservations(f);
     c.window.push_back(std::move(w));
   }
   return c;

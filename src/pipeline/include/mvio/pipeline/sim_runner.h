@@ -50,6 +50,9 @@ EstimatorParams estimatorParamsFor(const sim::VioScenario& scenario, EstimatorPa
 /// cross-covariance and so changes the NEES of a correlated estimate (docs/conventions.md).
 Vec6 poseError(const Pose3& estimate, const Pose3& truth);
 
+/// A simulated frame's observations as the estimator takes them (landmark = track id).
+std::vector<VisualObservation> visualObservations(const sim::CameraFrame& frame);
+
 /// The scenario's truth (pose, velocity, bias) at every IMU sample, as a ground-truth
 /// trajectory for eval::evaluate.
 Trajectory scenarioGroundTruth(const sim::VioScenario& scenario);
