@@ -32,9 +32,11 @@ TriangulationResult triangulate(const std::vector<Pose3>& T_w_c, const std::vect
   if (n < 2 || xy.size() != n) return res;
 
   // Bearings in the world frame and the largest angle between any two.
+  std::vector<Mat3> Rt(n);  // R_c_w of each view
   std::vector<Vec3> b(n);
   for (std::size_t i = 0; i < n; ++i) {
-    b[i] = T_w_c[i].rotation() * Vec3(xy[i].x(), xy[i].y(), 1.0).normalized();
+    Rt[i] = T_w_c[i].rotation().matrix().transpose();
+    b[i] = Rt[i].transpose() * Vec3(xy[i].x(), xy[i].y(), 1.0).normalized();
   }
   double min_cos = 1.0;
   for (std::size_t i = 0; i < n; ++i) {
@@ -67,8 +69,7 @@ TriangulationResult triangulate(const std::vector<Pose3>& T_w_c, const std::vect
     Vec3 g = Vec3::Zero();
     bool ok = true;
     for (std::size_t i = 0; i < n && ok; ++i) {
-      const Mat3 Rt = T_w_c[i].rotation().matrix().transpose();
-      const Vec3 q = Rt * (p - T_w_c[i].translation());
+      const Vec3 q = Rt[i] * (p - T_w_c[i].translation());
       if (!(q.z() > 1e-6)) {
         ok = false;
         break;
@@ -77,7 +78,7 @@ TriangulationResult triangulate(const std::vector<Pose3>& T_w_c, const std::vect
       const Vec2 e(q.x() * iz - xy[i].x(), q.y() * iz - xy[i].y());
       MatRC<2, 3> Jq;
       Jq << iz, 0.0, -q.x() * iz * iz, 0.0, iz, -q.y() * iz * iz;
-      const MatRC<2, 3> J = Jq * Rt;
+      const MatRC<2, 3> J = Jq * Rt[i];
       H += J.transpose() * J;
       g += J.transpose() * e;
     }
@@ -85,12 +86,14 @@ TriangulationResult triangulate(const std::vector<Pose3>& T_w_c, const std::vect
     const Vec3 step = H.ldlt().solve(-g);
     if (!step.allFinite()) break;
     p += step;
-    if (step.norm() < 1e-12 * std::max(1.0, p.norm())) break;
+    // Converged well below the noise: a landmark off its optimum by d changes a structureless
+    // factor's residual by O(|d|^2) only (its null-space projection cancels the first order).
+    if (step.norm() < o.step_tolerance * (p - T_w_c[0].translation()).norm()) break;
   }
 
   res.p_w = p;
   for (std::size_t i = 0; i < n; ++i) {
-    const Vec3 q = T_w_c[i].rotation().matrix().transpose() * (p - T_w_c[i].translation());
+    const Vec3 q = Rt[i] * (p - T_w_c[i].translation());
     if (!(q.z() > 1e-6)) {
       res.status = TriangulationStatus::kBehindCamera;
       return res;

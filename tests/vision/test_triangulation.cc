@@ -64,6 +64,39 @@ TEST(Triangulation, RefinementReducesTheReprojectionErrorOfNoisyViews) {
   EXPECT_LE(cost(r.p_w), cost(linear.p_w));
 }
 
+TEST(Triangulation, StopsAtTheLeastSquaresPointOfNoisyLowParallaxViews) {
+  // A far point seen over a short baseline with 1 px noise: Gauss-Newton converges only
+  // linearly there, so the step tolerance decides where it stops. The point must match a
+  // run taken to convergence (100 iterations, no tolerance) to far below its uncertainty.
+  testing::Random rng(3);
+  int checked = 0;
+  for (int t = 0; t < 50; ++t) {
+    const Vec3 p(rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0), rng.uniform(10.0, 30.0));
+    Views v = views(p, 4, rng, 1.0 / 450.0);
+    for (Pose3& T : v.T_w_c) T = Pose3(T.rotation(), 0.2 * T.translation());  // 0.4 m baseline
+    for (std::size_t i = 0; i < v.xy.size(); ++i) {  // observations for the shrunk baseline
+      const Vec3 q = v.T_w_c[i].rotation().matrix().transpose() * (p - v.T_w_c[i].translation());
+      v.xy[i] = Vec2(q.x() / q.z(), q.y() / q.z()) + rng.normal3(1.0 / 450.0).head<2>();
+    }
+    TriangulationOptions o;
+    o.min_parallax_deg = 0.5;
+    o.max_reprojection_error = 1.0;
+    const TriangulationResult r = triangulate(v.T_w_c, v.xy, o);
+    if (!r.valid()) continue;
+    TriangulationOptions exact = o;
+    exact.refinement_iterations = 100;
+    exact.step_tolerance = 0.0;
+    const TriangulationResult ref = triangulate(v.T_w_c, v.xy, exact);
+    ASSERT_TRUE(ref.valid());
+    const double distance = (ref.p_w - v.T_w_c[0].translation()).norm();
+    // The depth uncertainty here is metres; the stopping point is within 1e-8 of the distance
+    // (about 1e-10 with the default tolerance; a tolerance of 1e-3 gives 1e-6).
+    EXPECT_LT((r.p_w - ref.p_w).norm(), 1e-8 * distance) << "trial " << t;
+    ++checked;
+  }
+  EXPECT_GE(checked, 40);
+}
+
 TEST(Triangulation, EveryFailureHasItsStatus) {
   testing::Random rng(3);
   const Vec3 p(0.1, 0.2, 1.0);

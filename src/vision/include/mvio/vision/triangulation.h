@@ -28,6 +28,9 @@ struct TriangulationOptions {
   /// Largest reprojection error accepted, in normalised image units (pixels / focal length).
   double max_reprojection_error = 3.0 / 450.0;
   int refinement_iterations = 10;
+  /// Refinement stops when a step is below this fraction of the distance to the first
+  /// camera.
+  double step_tolerance = 1e-6;
 };
 
 struct TriangulationResult {
