@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The whole test suite under AddressSanitizer and UndefinedBehaviorSanitizer (clang, -O1 -g),
+# The whole test suite under AddressSanitizer and UndefinedBehaviorSanitizer (clang, -O2 -g),
 # in its own build folder (build-asan). Any sanitizer report fails the test that triggered
 # it (-fno-sanitize-recover: UBSan aborts instead of printing and going on).
 #
@@ -12,7 +12,7 @@ cd "$(dirname "$0")/.."
 build=build-asan
 flags="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
 bash scripts/build-lock env CC=clang CXX=clang++ cmake -S . -B "$build" \
-  -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g -DNDEBUG" \
+  -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O2 -g -DNDEBUG" \
   -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
   -DMVIO_BUILD_BENCH=OFF >/dev/null
 bash scripts/build-lock cmake --build "$build" -j2
