@@ -72,7 +72,7 @@ TEST(Triangulation, StopsAtTheLeastSquaresPointOfNoisyLowParallaxViews) {
   int checked = 0;
   for (int t = 0; t < 50; ++t) {
     const Vec3 p(rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0), rng.uniform(10.0, 30.0));
-    Views v = views(p, 4, rng, 1.0 / 450.0);
+    Views v = views(p, 4, rng);  // the poses; the observations are drawn below
     for (Pose3& T : v.T_w_c) T = Pose3(T.rotation(), 0.2 * T.translation());  // 0.4 m baseline
     for (std::size_t i = 0; i < v.xy.size(); ++i) {  // observations for the shrunk baseline
       const Vec3 q = v.T_w_c[i].rotation().matrix().transpose() * (p - v.T_w_c[i].translation());
