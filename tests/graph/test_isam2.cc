@@ -60,6 +60,15 @@ TEST(Isam2, EqualsTheBatchOptimumAfterEveryUpdateWithFullRelinearization) {
   EXPECT_GT(isam.numCliques(), 1u);
 }
 
+// Every keyframe of the chain, one update each; fails naming the update that failed.
+::testing::AssertionResult feedChain(Isam2& isam, const testing::ImuChain& chain) {
+  for (std::size_t i = 0; i < chain.factors.size(); ++i) {
+    const Isam2Result r = isam.update(chain.factors[i], chain.initial[i]);
+    if (!r.ok()) return ::testing::AssertionFailure() << "update " << i << ": " << r.message;
+  }
+  return ::testing::AssertionSuccess();
+}
+
 // The dense Gauss-Newton step of all factors linearised at `theta`.
 std::map<Key, VecX> denseStep(const FactorGraph& g, const Values& theta) {
   const testing::DenseSystem sys = testing::denseSystem(g, theta);
@@ -157,9 +166,7 @@ TEST(Isam2, NamedVariablesAreRelinearisedWhateverTheThresholds) {
   p.relinearize_skip = 1;
   p.relinearize_threshold = 1e9;  // never by threshold
   Isam2 isam(p);
-  for (int i = 0; i < o.keyframes; ++i) {
-    ASSERT_TRUE(isam.update(chain.factors[i], chain.initial[i]).ok());
-  }
+  ASSERT_TRUE(feedChain(isam, chain));
   const Key newest = X(o.keyframes - 1), older = V(o.keyframes - 2);
   ASSERT_GT(isam.delta(newest).norm(), 1e-6);  // the initial values were off
   const Pose3 before = isam.estimate<Pose3>(newest);
@@ -208,9 +215,7 @@ TEST(Isam2, MarginalCovarianceStaysAccurateDeepInALongChain) {
   o.pose_priors = false;
   const testing::ImuChain chain = testing::makeImuChain(o);
   Isam2 isam;
-  for (int i = 0; i < o.keyframes; ++i) {
-    ASSERT_TRUE(isam.update(chain.factors[i], chain.initial[i]).ok());
-  }
+  ASSERT_TRUE(feedChain(isam, chain));
   EXPECT_GT(isam.cliqueDepth(V(2)), 100);
   const Values& theta = isam.linearizationPoint();
   const testing::DenseSystem sys = testing::denseSystem(isam.factors(), theta);
@@ -237,9 +242,7 @@ TEST(Isam2, JointMarginalCovarianceEqualsTheBlocksOfTheInverseInformation) {
   o.pose_priors = false;
   const testing::ImuChain chain = testing::makeImuChain(o);
   Isam2 isam;
-  for (int i = 0; i < o.keyframes; ++i) {
-    ASSERT_TRUE(isam.update(chain.factors[i], chain.initial[i]).ok());
-  }
+  ASSERT_TRUE(feedChain(isam, chain));
   const Values& theta = isam.linearizationPoint();
   const testing::DenseSystem sys = testing::denseSystem(isam.factors(), theta);
   const MatX cov = sys.H.ldlt().solve(MatX::Identity(sys.H.rows(), sys.H.cols()));
