@@ -189,6 +189,9 @@ std::vector<Param> table(RunConfig& c) {
   integer("isam2", "relinearize_newest", &e.relinearize_newest, 0, 1000, "keyframes",
           "relinearise the newest this many keyframes' states at every step, whatever the "
           "thresholds (0: thresholds only)");
+  integer("isam2", "warmup_keyframes", &e.warmup_keyframes, 0, 1000000, "keyframes",
+          "warm-up: relinearise every state at every step while the estimator holds at most "
+          "this many keyframes (0: off)");
   flag("isam2", "enable_relinearization", &is.enable_relinearization,
        "relinearise variables whose update exceeds their threshold");
   // Per-type thresholds: [rotation x3, position x3] for poses, velocity x3, [gyro x3, accel x3]

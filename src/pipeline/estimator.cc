@@ -148,7 +148,8 @@ KeyframeEstimate Estimator::addKeyframe(
                                          sigma, params_.T_b_c, options);
     added_for.push_back(o.landmark);
   }
-  const Isam2Result r = isam_->update(g, values, remove, newestStates(i));
+  const bool warm = j < static_cast<std::size_t>(std::max(0, params_.warmup_keyframes));
+  const Isam2Result r = isam_->update(g, values, remove, newestStates(i, warm));
   if (!r.ok()) {
     for (const VisualObservation& o : obs) {  // undo the bookkeeping
       Landmark& l = landmarks_[o.landmark];
@@ -159,7 +160,7 @@ KeyframeEstimate Estimator::addKeyframe(
                      fmt::format("back-end update failed at keyframe {}: {}", j, r.message));
   }
   for (int k = 0; k < params_.extra_updates; ++k) {
-    const Isam2Result extra = isam_->update({}, {}, {}, newestStates(j));
+    const Isam2Result extra = isam_->update({}, {}, {}, newestStates(j, warm));
     if (!extra.ok()) {
       throw InputError("Estimator::addKeyframe", 0, "",
                        fmt::format("back-end step failed at keyframe {}: {}", j, extra.message));
@@ -193,10 +194,11 @@ KeyframeEstimate Estimator::addKeyframe(
   return e;
 }
 
-std::vector<Key> Estimator::newestStates(std::size_t newest) const {
+std::vector<Key> Estimator::newestStates(std::size_t newest, bool warm) const {
   // Keyframes first_in_graph_ .. newest are in the graph.
-  const std::size_t n = std::min(static_cast<std::size_t>(std::max(0, params_.relinearize_newest)),
-                                 newest + 1 - first_in_graph_);
+  const std::size_t all = newest + 1 - first_in_graph_;
+  const std::size_t n =
+      warm ? all : std::min(static_cast<std::size_t>(std::max(0, params_.relinearize_newest)), all);
   std::vector<Key> keys;
   for (std::size_t i = newest + 1 - n; i <= newest; ++i) keys.insert(keys.end(), {X(i), V(i), B(i)});
   return keys;

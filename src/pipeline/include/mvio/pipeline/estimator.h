@@ -69,6 +69,15 @@ struct EstimatorParams {
   /// with every keyframe time inside the region (6.21 and 160 of 161 with 0), at about twice
   /// the back-end time (docs/benchmarks.md, "Relinearising the newest keyframes").
   int relinearize_newest = 0;
+  /// Warm-up (0: off): while the estimator holds at most this many keyframes, every state
+  /// is relinearised at every update and extra step (the graph is small, so a full
+  /// relinearisation is cheap). The first keyframes are the most uncertain and their factors
+  /// the most nonlinear, and relinearising them only past the thresholds left the first
+  /// seconds overconfident: over 400 simulated runs of 4 s the NEES at 0.5-2 s reads 6.64,
+  /// 6.35, 6.32, 6.16 with 10 against 6.86, 6.75, 6.57, 6.42 with 0 (6 if consistent), for
+  /// 10% more back-end instructions on the simulated sequence and 2% on MH_05
+  /// (docs/benchmarks.md, "A warm-up").
+  int warmup_keyframes = 10;
   /// One CombinedImuFactor per interval (the bias walks inside the interval and is
   /// correlated with the bias change), instead of an ImuFactor plus a BiasRandomWalkFactor
   /// that take the bias as constant between keyframes.
@@ -161,8 +170,9 @@ class Estimator {
     std::optional<std::size_t> factor;
   };
   void integrateUntil(Timestamp t_ns);
-  /// The state variables of keyframes newest, newest - 1, ... (relinearize_newest of them).
-  std::vector<Key> newestStates(std::size_t newest) const;
+  /// The state variables of keyframes newest, newest - 1, ... (relinearize_newest of them, or
+  /// every one in the graph during the warm-up).
+  std::vector<Key> newestStates(std::size_t newest, bool warm) const;
   /// Bounded memory: the newest state's joint marginal becomes the prior of a new graph.
   void marginalizeAllButNewest();
 
