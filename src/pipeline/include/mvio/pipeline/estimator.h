@@ -65,9 +65,10 @@ struct EstimatorParams {
   /// Relinearise the states of the newest this many keyframes at every update and extra
   /// step, whatever the thresholds (0: thresholds only). Their Delta is the largest and the
   /// new factors are linearised at them, so stale points there make the estimate
-  /// overconfident: on the simulated Monte Carlo (50 runs) 2 gives an average NEES of 6.18
-  /// with every keyframe time inside the region (6.21 and 160 of 161 with 0), at about twice
-  /// the back-end time (docs/benchmarks.md, "Relinearising the newest keyframes").
+  /// overconfident: on the simulated Monte Carlo (50 runs, before the warm-up) 2 gave an
+  /// average NEES of 6.18 with every keyframe time inside the region (6.21 and 160 of 161
+  /// with 0), at about twice the back-end time (docs/benchmarks.md, "Relinearising the
+  /// newest keyframes"). The warm-up below does the same for the first keyframes only.
   int relinearize_newest = 0;
   /// Warm-up (0: off): while the estimator holds at most this many keyframes, every state
   /// is relinearised at every update and extra step (the graph is small, so a full
