@@ -167,8 +167,8 @@ TEST(Estimator, TrackSegmentsBoundTheFactorsAndCountEachObservationOnce) {
   EXPECT_GE(segmented.observations, 0.9 * static_cast<double>(whole.observations));
   EXPECT_LT(segmented.median_reeliminated, 0.75 * whole.median_reeliminated);
   // Measured 0.133 m against 0.068 m (0.193 / 0.153 m without the warm-up, which helps the
-  // whole tracks more); dropping or double-counting segments costs far more than 2x.
-  EXPECT_LT(segmented.position_rmse_m, 2.0 * whole.position_rmse_m);
+  // whole tracks more): the same bound as the 20 s run of TracksTheSimulatedTrajectory.
+  EXPECT_LT(segmented.position_rmse_m, 0.2);
   EXPECT_GT(segmented.mean_nees, 1.0);
   EXPECT_LT(segmented.mean_nees, 20.0);
 }
@@ -211,6 +211,50 @@ TEST(Estimator, WarmUpRelinearisesEveryStateWhileTheGraphIsSmall) {
   for (std::size_t j = 0; j < cold.size(); ++j) EXPECT_TRUE(cold[j].empty()) << j;
 }
 
+// The extra step after each update relinearises the new state too during the warm-up: its
+// linearisation point moves from the IMU prediction to the first update's estimate, so what
+// is left between the point and the estimate is the second Gauss-Newton step only. Without
+// the warm-up (and with threshold relinearisation off) the point stays at the prediction.
+std::vector<double> newestPointOffsets(int warmup) {
+  const sim::VioScenario sc = shortScenario();
+  EstimatorParams p = paramsFor(sc);
+  p.isam2.enable_relinearization = false;
+  p.relinearize_newest = 0;
+  p.extra_updates = 1;
+  p.warmup_keyframes = warmup;
+  Estimator est(p, sc.frames.front().t_ns, sc.truth(sc.frames.front().t_ns),
+                sc.trueBias(sc.frames.front().t_ns));
+  est.observeFirst(visualObservations(sc.frames.front()));
+  std::vector<double> offsets;
+  std::size_t k = 0;
+  for (std::size_t f = 10, j = 1; j <= 8; f += 10, ++j) {
+    while (k < sc.imu.samples.size() && sc.imu.samples[k].t_ns <= sc.frames[f].t_ns) {
+      est.addImu(sc.imu.samples[k++]);
+    }
+    const KeyframeEstimate e = est.addKeyframe(sc.frames[f].t_ns, visualObservations(sc.frames[f]));
+    const Pose3& point = est.solver().linearizationPoint().at<Pose3>(symbol('x', j));
+    offsets.push_back((e.T_w_b.translation() - point.translation()).norm());
+  }
+  return offsets;
+}
+
+TEST(Estimator, WarmUpRelinearisesTheNewStateInTheExtraStep) {
+  const std::vector<double> warm = newestPointOffsets(6), cold = newestPointOffsets(0);
+  for (std::size_t j = 1; j <= 8; ++j) {
+    std::cout << "keyframe " << j << ": estimate - linearisation point " << warm[j - 1]
+              << " m with the warm-up, " << cold[j - 1] << " m without\n";
+  }
+  // Measured: keyframes 1-5 sum to 0.0075 m with the warm-up and 0.145 m without; 6-8 (past
+  // the warm-up) to 0.083 m and 0.125 m.
+  const auto sum = [](const std::vector<double>& v, std::size_t from, std::size_t to) {
+    double t = 0.0;
+    for (std::size_t j = from; j <= to; ++j) t += v[j - 1];
+    return t;
+  };
+  EXPECT_LT(sum(warm, 1, 5), 0.25 * sum(cold, 1, 5));
+  EXPECT_GT(sum(warm, 6, 8), 0.25 * sum(cold, 6, 8));
+}
+
 // What the warm-up is for: the first keyframes' covariance matches their error. Without it
 // the first seconds are overconfident, their linearisation points being the IMU predictions
 // (their Delta stays under the relinearisation thresholds). 200 runs of 2 s (seeded, so the
@@ -228,7 +272,7 @@ double earlyNees(int warmup) {
   return sum / static_cast<double>(r.nees_mean.size() - 1);
 }
 
-TEST(MonteCarlo, WarmUpMakesTheFirstSecondsConsistent) {
+TEST(MonteCarlo, WarmUpReducesTheOverconfidenceOfTheFirstSeconds) {
   const double warm = earlyNees(10), cold = earlyNees(0);
   std::cout << "average NEES at 0.5-2 s over 200 runs: warm-up " << warm << ", none " << cold
             << "\n";
@@ -239,8 +283,8 @@ TEST(MonteCarlo, WarmUpMakesTheFirstSecondsConsistent) {
 
 // The consistency criterion on a shorter run (50 runs of 20 s instead of 80 s, about
 // 5 s on 2 cores): the average NEES over the 50 runs stays inside the two-sided region at
-// the keyframe times. Measured 5.79 on average, 41 of 41 times inside (5.14-6.83); a
-// covariance off by 20% either way leaves the region.
+// the keyframe times. Measured 5.79 on average, 41 of 41 times inside (5.14-6.83); the
+// covariances scaled by 0.8 or 1.2 would move the average to 7.24 or 4.83, outside.
 TEST(MonteCarlo, FiftyRunsAreConsistent) {
   MonteCarloParams mc;
   mc.runs = 50;

@@ -71,8 +71,9 @@ struct EstimatorParams {
   /// newest keyframes"). The warm-up below does the same for the first keyframes only.
   int relinearize_newest = 0;
   /// Warm-up (0: off): while the estimator holds at most this many keyframes, every state
-  /// is relinearised at every update and extra step (the graph is small, so a full
-  /// relinearisation is cheap). The first keyframes are the most uncertain and their factors
+  /// (whose Delta is not zero) is relinearised at every update and extra step (the graph is
+  /// small, so a full relinearisation is cheap). It counts the keyframes since the
+  /// estimator started, so a bounded-memory restart does not begin another one. The first keyframes are the most uncertain and their factors
   /// the most nonlinear, and relinearising them only past the thresholds left the first
   /// seconds overconfident: over 400 simulated runs of 4 s the NEES at 0.5-2 s reads 6.64,
   /// 6.35, 6.32, 6.16 with 10 against 6.86, 6.75, 6.57, 6.42 with 0 (6 if consistent), for
