@@ -2,6 +2,7 @@
 // association): accuracy against the truth, a sane NEES, determinism, and bad input.
 #include <algorithm>
 #include <cmath>
+#include <functional>
 
 #include <gtest/gtest.h>
 
@@ -104,6 +105,26 @@ TEST(Estimator, RefusesOutOfOrderInput) {
   EXPECT_THROW(est.addKeyframe(sc.imu.samples[50].t_ns, {}), InputError);  // backwards
 }
 
+// Starts an estimator at the scenario's true first state and feeds it the scenario with a
+// keyframe every `every` frames, at most `count` keyframes (0: to the end), handing each
+// keyframe's estimate to `on` and the estimator to `at_end` once done.
+void runFromTruth(const sim::VioScenario& sc, const EstimatorParams& p, std::size_t every,
+                  std::size_t count,
+                  const std::function<void(const Estimator&, const KeyframeEstimate&)>& on,
+                  const std::function<void(const Estimator&)>& at_end = {}) {
+  Estimator est(p, sc.frames.front().t_ns, sc.truth(sc.frames.front().t_ns),
+                sc.trueBias(sc.frames.front().t_ns));
+  est.observeFirst(visualObservations(sc.frames.front()));
+  std::size_t k = 0, n = 0;
+  for (std::size_t f = every; f < sc.frames.size() && (count == 0 || n < count); f += every, ++n) {
+    while (k < sc.imu.samples.size() && sc.imu.samples[k].t_ns <= sc.frames[f].t_ns) {
+      est.addImu(sc.imu.samples[k++]);
+    }
+    on(est, est.addKeyframe(sc.frames[f].t_ns, visualObservations(sc.frames[f])));
+  }
+  if (at_end) at_end(est);
+}
+
 // Track segments: with segment_observations = K no structureless factor spans more than K
 // keyframes, each observation enters at most one factor (the segments are disjoint, so
 // nothing is counted twice), and the updates touch fewer variables than with one factor per
@@ -115,35 +136,32 @@ struct SegmentRun {
 SegmentRun runSegmented(const sim::VioScenario& sc, int segment) {
   EstimatorParams p = paramsFor(sc);
   p.segment_observations = segment;
-  Estimator est(p, sc.frames.front().t_ns, sc.truth(sc.frames.front().t_ns),
-                sc.trueBias(sc.frames.front().t_ns));
-  est.observeFirst(visualObservations(sc.frames.front()));
   std::vector<double> reeliminated;
   SegmentRun run;
   double se = 0.0;
-  std::size_t k = 0, n = 0;
-  for (std::size_t f = 4; f < sc.frames.size(); f += 4) {
-    while (k < sc.imu.samples.size() && sc.imu.samples[k].t_ns <= sc.frames[f].t_ns) {
-      est.addImu(sc.imu.samples[k++]);
-    }
-    const KeyframeEstimate e = est.addKeyframe(sc.frames[f].t_ns, visualObservations(sc.frames[f]));
-    reeliminated.push_back(e.update.variables_reeliminated);
-    const KeyframeError err = scoreKeyframe(e, sc);
-    se += err.position_m * err.position_m;
-    run.mean_nees += err.nees;
-    ++n;
-  }
+  std::size_t n = 0;
+  runFromTruth(
+      sc, p, 4, 0,
+      [&](const Estimator&, const KeyframeEstimate& e) {
+        reeliminated.push_back(e.update.variables_reeliminated);
+        const KeyframeError err = scoreKeyframe(e, sc);
+        se += err.position_m * err.position_m;
+        run.mean_nees += err.nees;
+        ++n;
+      },
+      [&](const Estimator& est) {
+        for (const auto& f : est.solver().factors().factors()) {
+          const auto* sv = dynamic_cast<const StructurelessVisionFactor*>(f.get());
+          if (!sv) continue;
+          run.widest = std::max(run.widest, sv->numObservations());
+          run.observations += sv->numObservations();
+          ++run.factors;
+        }
+      });
   run.position_rmse_m = std::sqrt(se / static_cast<double>(n));
   run.mean_nees /= static_cast<double>(n);
   std::sort(reeliminated.begin(), reeliminated.end());
   run.median_reeliminated = reeliminated[reeliminated.size() / 2];
-  for (const auto& f : est.solver().factors().factors()) {
-    const auto* sv = dynamic_cast<const StructurelessVisionFactor*>(f.get());
-    if (!sv) continue;
-    run.widest = std::max(run.widest, sv->numObservations());
-    run.observations += sv->numObservations();
-    ++run.factors;
-  }
   return run;
 }
 
@@ -222,19 +240,11 @@ std::vector<double> newestPointOffsets(int warmup) {
   p.relinearize_newest = 0;
   p.extra_updates = 1;
   p.warmup_keyframes = warmup;
-  Estimator est(p, sc.frames.front().t_ns, sc.truth(sc.frames.front().t_ns),
-                sc.trueBias(sc.frames.front().t_ns));
-  est.observeFirst(visualObservations(sc.frames.front()));
   std::vector<double> offsets;
-  std::size_t k = 0;
-  for (std::size_t f = 10, j = 1; j <= 8; f += 10, ++j) {
-    while (k < sc.imu.samples.size() && sc.imu.samples[k].t_ns <= sc.frames[f].t_ns) {
-      est.addImu(sc.imu.samples[k++]);
-    }
-    const KeyframeEstimate e = est.addKeyframe(sc.frames[f].t_ns, visualObservations(sc.frames[f]));
-    const Pose3& point = est.solver().linearizationPoint().at<Pose3>(symbol('x', j));
+  runFromTruth(sc, p, 10, 8, [&](const Estimator& est, const KeyframeEstimate& e) {
+    const Pose3& point = est.solver().linearizationPoint().at<Pose3>(symbol('x', e.index));
     offsets.push_back((e.T_w_b.translation() - point.translation()).norm());
-  }
+  });
   return offsets;
 }
 
@@ -255,8 +265,8 @@ TEST(Estimator, WarmUpRelinearisesTheNewStateInTheExtraStep) {
   EXPECT_GT(sum(warm, 6, 8), 0.25 * sum(cold, 6, 8));
 }
 
-// What the warm-up is for: the first keyframes' covariance matches their error. Without it
-// the first seconds are overconfident, their linearisation points being the IMU predictions
+// What the warm-up is for: the first keyframes' covariance comes closer to their error.
+// Without it the first seconds are overconfident, their linearisation points being the IMU predictions
 // (their Delta stays under the relinearisation thresholds). 200 runs of 2 s (seeded, so the
 // figures repeat to the digit): the average NEES over the keyframes at 0.5-2 s is 6.4 with
 // the warm-up and 6.7 without (6 if consistent; the region for 200 runs is [5.53, 6.49]).

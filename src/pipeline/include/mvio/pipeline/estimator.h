@@ -73,12 +73,13 @@ struct EstimatorParams {
   /// Warm-up (0: off): while the estimator holds at most this many keyframes, every state
   /// (whose Delta is not zero) is relinearised at every update and extra step (the graph is
   /// small, so a full relinearisation is cheap). It counts the keyframes since the
-  /// estimator started, so a bounded-memory restart does not begin another one. The first keyframes are the most uncertain and their factors
-  /// the most nonlinear, and relinearising them only past the thresholds left the first
-  /// seconds overconfident: over 400 simulated runs of 4 s the NEES at 0.5-2 s reads 6.64,
-  /// 6.35, 6.32, 6.16 with 10 against 6.86, 6.75, 6.57, 6.42 with 0 (6 if consistent), for
-  /// 10% more back-end instructions on the simulated sequence and 2% on MH_05
-  /// (docs/benchmarks.md, "A warm-up").
+  /// estimator started, so a bounded-memory restart does not begin another one. The first
+  /// keyframes are the most uncertain and their factors the most nonlinear, and
+  /// relinearising them only past the thresholds left the first seconds overconfident: over
+  /// 400 simulated runs of 4 s the NEES at 0.5-2 s reads 6.64, 6.35, 6.32, 6.16 with 10
+  /// against 6.86, 6.75, 6.57, 6.42 with 0 (6 if consistent), for 10% more back-end
+  /// instructions on the simulated sequence and 2% on MH_05 (docs/benchmarks.md, "A
+  /// warm-up").
   int warmup_keyframes = 10;
   /// One CombinedImuFactor per interval (the bias walks inside the interval and is
   /// correlated with the bias change), instead of an ImuFactor plus a BiasRandomWalkFactor
