@@ -87,6 +87,22 @@ Trajectory scenarioGroundTruth(const sim::VioScenario& sc) {
   return gt;
 }
 
+bool feedScenario(Estimator& est, const sim::VioScenario& sc, int keyframe_every,
+                  const std::function<void(KeyframeEstimate&&)>& on_keyframe,
+                  const std::atomic<bool>* stop) {
+  std::size_t k = 0;
+  const auto every = static_cast<std::size_t>(keyframe_every);
+  for (std::size_t f = every; f < sc.frames.size(); f += every) {
+    if (stop && stop->load()) return false;
+    const sim::CameraFrame& fr = sc.frames[f];
+    while (k < sc.imu.samples.size() && sc.imu.samples[k].t_ns <= fr.t_ns) {
+      est.addImu(sc.imu.samples[k++]);
+    }
+    on_keyframe(est.addKeyframe(fr.t_ns, visualObservations(fr)));
+  }
+  return true;
+}
+
 SimRunResult runSimulatedSequence(const sim::VioScenario& sc, const EstimatorParams& params,
                                   int keyframe_every,
                                   const std::function<void(const KeyframeEstimate&)>& on_keyframe,
@@ -99,22 +115,15 @@ SimRunResult runSimulatedSequence(const sim::VioScenario& sc, const EstimatorPar
   Estimator est(params, sc.frames.front().t_ns, x0, b0);
   est.observeFirst(visualObservations(sc.frames.front()));
   res.online.push_back(est.first());
-  std::size_t k = 0;
   std::vector<double> ms;
-  for (std::size_t f = keyframe_every; f < sc.frames.size(); f += keyframe_every) {
-    if (stop && stop->load()) {
-      res.stopped = true;
-      break;
-    }
-    const sim::CameraFrame& fr = sc.frames[f];
-    while (k < sc.imu.samples.size() && sc.imu.samples[k].t_ns <= fr.t_ns) {
-      est.addImu(sc.imu.samples[k++]);
-    }
-    KeyframeEstimate e = est.addKeyframe(fr.t_ns, visualObservations(fr));
-    ms.push_back(e.update_ms);
-    if (on_keyframe) on_keyframe(e);
-    res.online.push_back(std::move(e));
-  }
+  res.stopped = !feedScenario(
+      est, sc, keyframe_every,
+      [&](KeyframeEstimate&& e) {
+        ms.push_back(e.update_ms);
+        if (on_keyframe) on_keyframe(e);
+        res.online.push_back(std::move(e));
+      },
+      stop);
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   for (std::size_t i = 0; i < est.numKeyframes(); ++i) res.smoothed.push_back(est.estimate(i));
   double nees = 0.0;

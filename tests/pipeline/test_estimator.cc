@@ -1,6 +1,7 @@
 // The estimator end to end on a short simulated sequence (the paper's scenario, known data
 // association): accuracy against the truth, a sane NEES, determinism, and bad input.
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <functional>
 
@@ -105,25 +106,15 @@ TEST(Estimator, RefusesOutOfOrderInput) {
   EXPECT_THROW(est.addKeyframe(sc.imu.samples[50].t_ns, {}), InputError);  // backwards
 }
 
-// Starts an estimator at the scenario's true first state and feeds it the scenario with a
-// keyframe every `every` frames, at most `count` keyframes (0: to the end), handing each
-// keyframe's estimate to `on` and the estimator to `at_end` once done.
-void runFromTruth(const sim::VioScenario& sc, const EstimatorParams& p, std::size_t every,
-                  std::size_t count,
-                  const std::function<void(const Estimator&, const KeyframeEstimate&)>& on,
-                  const std::function<void(const Estimator&)>& at_end = {}) {
-  Estimator est(p, sc.frames.front().t_ns, sc.truth(sc.frames.front().t_ns),
-                sc.trueBias(sc.frames.front().t_ns));
-  est.observeFirst(visualObservations(sc.frames.front()));
-  std::size_t k = 0, n = 0;
-  for (std::size_t f = every; f < sc.frames.size() && (count == 0 || n < count); f += every, ++n) {
-    while (k < sc.imu.samples.size() && sc.imu.samples[k].t_ns <= sc.frames[f].t_ns) {
-      est.addImu(sc.imu.samples[k++]);
-    }
-    on(est, est.addKeyframe(sc.frames[f].t_ns, visualObservations(sc.frames[f])));
+// An estimator started at the scenario's true first state, its first frame observed.
+struct FromTruth {
+  FromTruth(const sim::VioScenario& sc, const EstimatorParams& p)
+      : est(p, sc.frames.front().t_ns, sc.truth(sc.frames.front().t_ns),
+            sc.trueBias(sc.frames.front().t_ns)) {
+    est.observeFirst(visualObservations(sc.frames.front()));
   }
-  if (at_end) at_end(est);
-}
+  Estimator est;
+};
 
 // Track segments: with segment_observations = K no structureless factor spans more than K
 // keyframes, each observation enters at most one factor (the segments are disjoint, so
@@ -140,24 +131,21 @@ SegmentRun runSegmented(const sim::VioScenario& sc, int segment) {
   SegmentRun run;
   double se = 0.0;
   std::size_t n = 0;
-  runFromTruth(
-      sc, p, 4, 0,
-      [&](const Estimator&, const KeyframeEstimate& e) {
-        reeliminated.push_back(e.update.variables_reeliminated);
-        const KeyframeError err = scoreKeyframe(e, sc);
-        se += err.position_m * err.position_m;
-        run.mean_nees += err.nees;
-        ++n;
-      },
-      [&](const Estimator& est) {
-        for (const auto& f : est.solver().factors().factors()) {
-          const auto* sv = dynamic_cast<const StructurelessVisionFactor*>(f.get());
-          if (!sv) continue;
-          run.widest = std::max(run.widest, sv->numObservations());
-          run.observations += sv->numObservations();
-          ++run.factors;
-        }
-      });
+  FromTruth run_from(sc, p);
+  feedScenario(run_from.est, sc, 4, [&](const KeyframeEstimate& e) {
+    reeliminated.push_back(e.update.variables_reeliminated);
+    const KeyframeError err = scoreKeyframe(e, sc);
+    se += err.position_m * err.position_m;
+    run.mean_nees += err.nees;
+    ++n;
+  });
+  for (const auto& f : run_from.est.solver().factors().factors()) {
+    const auto* sv = dynamic_cast<const StructurelessVisionFactor*>(f.get());
+    if (!sv) continue;
+    run.widest = std::max(run.widest, sv->numObservations());
+    run.observations += sv->numObservations();
+    ++run.factors;
+  }
   run.position_rmse_m = std::sqrt(se / static_cast<double>(n));
   run.mean_nees /= static_cast<double>(n);
   std::sort(reeliminated.begin(), reeliminated.end());
@@ -241,10 +229,16 @@ std::vector<double> newestPointOffsets(int warmup) {
   p.extra_updates = 1;
   p.warmup_keyframes = warmup;
   std::vector<double> offsets;
-  runFromTruth(sc, p, 10, 8, [&](const Estimator& est, const KeyframeEstimate& e) {
-    const Pose3& point = est.solver().linearizationPoint().at<Pose3>(symbol('x', e.index));
-    offsets.push_back((e.T_w_b.translation() - point.translation()).norm());
-  });
+  FromTruth run(sc, p);
+  std::atomic<bool> stop{false};
+  feedScenario(
+      run.est, sc, 10,
+      [&](const KeyframeEstimate& e) {
+        const Pose3& point = run.est.solver().linearizationPoint().at<Pose3>(symbol('x', e.index));
+        offsets.push_back((e.T_w_b.translation() - point.translation()).norm());
+        stop = e.index == 8;
+      },
+      &stop);
   return offsets;
 }
 

@@ -64,6 +64,13 @@ Trajectory scenarioGroundTruth(const sim::VioScenario& scenario);
 std::pair<NavState, ImuBias> samplePriorMean(const sim::VioScenario& scenario,
                                              const EstimatorParams& params);
 
+/// Feeds the scenario to `est`, which starts at its first frame (observeFirst done): the IMU
+/// samples, and a keyframe every `keyframe_every` frames whose estimate goes to
+/// `on_keyframe`. `stop` is read before each keyframe; returns false if it ended the feed.
+bool feedScenario(Estimator& est, const sim::VioScenario& scenario, int keyframe_every,
+                  const std::function<void(KeyframeEstimate&&)>& on_keyframe,
+                  const std::atomic<bool>* stop = nullptr);
+
 /// Runs the estimator over the scenario with a keyframe every `keyframe_every` frames. The
 /// prior mean is samplePriorMean() unless `sample_prior` is false (then the truth). `stop`
 /// (e.g. set by a signal handler) is read before each keyframe: once it is true the run ends
