@@ -14,6 +14,17 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 option(MVIO_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(MVIO_BUILD_BENCH "Build the Google Benchmark executable mvio_bench" ON)
 option(MVIO_WERROR "Treat warnings as errors" ON)
+# Sanitizers for every target (scripts/sanitize.sh sets address,undefined with clang). Any
+# report aborts: -fno-sanitize-recover makes UBSan stop instead of printing and going on.
+set(MVIO_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,undefined")
+# The synthetic renderer's per-pixel loops (test input, not estimator code) run about 50x
+# slower under AddressSanitizer; by default they are left out of its instrumentation only.
+option(MVIO_SANITIZE_RENDERER "Instrument the synthetic image renderer with ASan too" OFF)
+if(MVIO_SANITIZE)
+  add_compile_options(-fsanitize=${MVIO_SANITIZE} -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${MVIO_SANITIZE})
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(fmt REQUIRED)
