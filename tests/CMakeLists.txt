@@ -46,3 +46,19 @@ mvio_add_test(test_vio_pipeline SOURCES pipeline/test_vio_pipeline.cc
               DEPS mvio::pipeline mvio::eval mvio::sim mvio::io)
 mvio_add_test(test_determinism SOURCES pipeline/test_determinism.cc DEPS mvio::pipeline mvio::sim)
 add_dependencies(test_determinism mvio)
+
+# In a sanitized build (scripts/sanitize.sh), a canary per kind of check: each commits the
+# error and passes only if the sanitizer reports it (and so fails if the flags were lost).
+if(MVIO_SANITIZE)
+  add_executable(sanitizer_canary sanitizer/canary.cc)
+  foreach(mode_report "heap-overflow;AddressSanitizer: heap-buffer-overflow"
+                      "use-after-free;AddressSanitizer: heap-use-after-free"
+                      "int-overflow;runtime error: signed integer overflow")
+    list(GET mode_report 0 mode)
+    list(GET mode_report 1 report)
+    add_test(NAME SanitizerCanary.${mode} COMMAND sanitizer_canary ${mode})
+    # Exit with an error code instead of aborting: ctest fails a test killed by a signal.
+    set_tests_properties(SanitizerCanary.${mode} PROPERTIES PASS_REGULAR_EXPRESSION "${report}"
+      ENVIRONMENT "ASAN_OPTIONS=halt_on_error=1:abort_on_error=0;UBSAN_OPTIONS=halt_on_error=1")
+  endforeach()
+endif()
