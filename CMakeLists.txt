@@ -17,8 +17,8 @@ option(MVIO_WERROR "Treat warnings as errors" ON)
 # Sanitizers for every target (scripts/sanitize.sh sets address,undefined with clang). Any
 # report aborts: -fno-sanitize-recover makes UBSan stop instead of printing and going on.
 set(MVIO_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,undefined")
-# The synthetic renderer's per-pixel loops (test input, not estimator code) run about 50x
-# slower under AddressSanitizer; by default they are left out of its instrumentation only.
+# The synthetic renderer's per-pixel loops (test input, not estimator code) ran the rendered
+# tests 10-50x slower under the sanitizers; by default the renderer alone is built without.
 option(MVIO_SANITIZE_RENDERER "Instrument the synthetic image renderer with ASan too" OFF)
 if(MVIO_SANITIZE)
   add_compile_options(-fsanitize=${MVIO_SANITIZE} -fno-sanitize-recover=undefined

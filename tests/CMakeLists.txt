@@ -51,11 +51,15 @@ add_dependencies(test_determinism mvio)
 # error and passes only if the sanitizer reports it (and so fails if the flags were lost).
 if(MVIO_SANITIZE)
   add_executable(sanitizer_canary sanitizer/canary.cc)
-  foreach(mode_report "heap-overflow;AddressSanitizer: heap-buffer-overflow"
-                      "use-after-free;AddressSanitizer: heap-use-after-free"
-                      "int-overflow;runtime error: signed integer overflow")
-    list(GET mode_report 0 mode)
-    list(GET mode_report 1 report)
+  foreach(mode_report "address;heap-overflow;AddressSanitizer: heap-buffer-overflow"
+                      "address;use-after-free;AddressSanitizer: heap-use-after-free"
+                      "undefined;int-overflow;runtime error: signed integer overflow")
+    list(GET mode_report 0 sanitizer)
+    list(GET mode_report 1 mode)
+    list(GET mode_report 2 report)
+    if(NOT MVIO_SANITIZE MATCHES "${sanitizer}")
+      continue()
+    endif()
     add_test(NAME SanitizerCanary.${mode} COMMAND sanitizer_canary ${mode})
     # Exit with an error code instead of aborting: ctest fails a test killed by a signal.
     set_tests_properties(SanitizerCanary.${mode} PROPERTIES PASS_REGULAR_EXPRESSION "${report}"
