@@ -19,7 +19,7 @@ option(MVIO_WERROR "Treat warnings as errors" ON)
 set(MVIO_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,undefined")
 # The synthetic renderer's per-pixel loops (test input, not estimator code) ran the rendered
 # tests 10-50x slower under the sanitizers; by default the renderer alone is built without.
-option(MVIO_SANITIZE_RENDERER "Instrument the synthetic image renderer with ASan too" OFF)
+option(MVIO_SANITIZE_RENDERER "Build the synthetic image renderer with the sanitizers too" OFF)
 if(MVIO_SANITIZE)
   add_compile_options(-fsanitize=${MVIO_SANITIZE} -fno-sanitize-recover=undefined
                       -fno-omit-frame-pointer)
