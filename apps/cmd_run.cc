@@ -394,16 +394,12 @@ int runDataset(const RunOptions& o) {
   if (!d.camera || d.images.empty()) {
     throw InputError(o.dataset, 0, "", "the dataset has no camera images (cam0/data.csv)");
   }
-  if (config.use_dataset_imu_noise && d.imu_noise) {
-    // The densities only: gravity stays as configured.
-    ImuParams& imu = config.estimator.imu;
-    imu.gyro_noise_density = d.imu_noise->gyro_noise_density;
-    imu.accel_noise_density = d.imu_noise->accel_noise_density;
-    imu.gyro_random_walk = d.imu_noise->gyro_random_walk;
-    imu.accel_random_walk = d.imu_noise->accel_random_walk;
-  }
+  // The stated noise goes into --print-config and config.yaml; the estimator's copy has the
+  // accelerometer scales applied.
+  config.estimator.imu = statedImuParams(config, d.imu_noise);
   std::shared_ptr<const CameraModel> camera = d.camera->makeModel();
-  const PipelineParams pp = pipelineParamsFrom(config, camera->focalLength(), d.camera->T_b_c);
+  PipelineParams pp = pipelineParamsFrom(config, camera->focalLength(), d.camera->T_b_c);
+  pp.estimator.imu = recordingImuParams(config, d.imu_noise);
   if (o.print_config) {
     fmt::print("{}", formatRunConfig(config));
     return 0;
@@ -412,6 +408,15 @@ int runDataset(const RunOptions& o) {
              o.dataset, d.format, d.imu.size(), d.images.size(), d.camera->width, d.camera->height,
              camera->name(), d.durationSeconds(),
              d.ground_truth.empty() ? ", no ground truth" : ", with ground truth");
+  {
+    const ImuParams& used = pp.estimator.imu;
+    fmt::print(
+        "IMU noise ({}): gyroscope {:g} rad/s/sqrt(Hz), walk {:g}; accelerometer {:g} "
+        "m/s^2/sqrt(Hz) ({:g} x stated), walk {:g} ({:g} x stated)\n",
+        config.use_dataset_imu_noise && d.imu_noise ? "the dataset's" : "the configuration's",
+        used.gyro_noise_density, used.gyro_random_walk, used.accel_noise_density,
+        config.accel_noise_scale, used.accel_random_walk, config.accel_random_walk_scale);
+  }
   std::fflush(stdout);
   for (const ImuGap& g : d.imu_gaps) {
     fmt::print("warning: {}:{}: IMU gap of {:.3f} s bridged\n", d.imu_path, g.line, g.seconds());

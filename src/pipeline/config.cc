@@ -145,6 +145,12 @@ std::vector<Param> table(RunConfig& c) {
        "instead of an IMU factor plus a separate bias random-walk factor");
   flag("imu", "use_dataset_noise", &c.use_dataset_imu_noise,
        "take the noise densities from the dataset's sensor.yaml when it has one");
+  real("imu", "accelerometer_noise_scale", &c.accel_noise_scale, 0, 1000, "",
+       "recordings: the accelerometer white noise density used is this times the stated one "
+       "(vibration in motion; 1: as stated)", true);
+  real("imu", "accelerometer_random_walk_scale", &c.accel_random_walk_scale, 0, 1000, "",
+       "recordings: the accelerometer bias random walk used is this times the stated one "
+       "(1: as stated)", true);
 
   real("vision", "pixel_sigma", &e.pixel_sigma, 0, 100, "px",
        "standard deviation of a feature measurement", true);
@@ -390,6 +396,24 @@ std::string formatRunConfig(const RunConfig& config) {
     out += fmt::format("{:<44} # {}\n", line, comment);
   }
   return out;
+}
+
+ImuParams statedImuParams(const RunConfig& config, const std::optional<ImuParams>& dataset) {
+  ImuParams imu = config.estimator.imu;
+  if (config.use_dataset_imu_noise && dataset) {
+    imu.gyro_noise_density = dataset->gyro_noise_density;
+    imu.accel_noise_density = dataset->accel_noise_density;
+    imu.gyro_random_walk = dataset->gyro_random_walk;
+    imu.accel_random_walk = dataset->accel_random_walk;
+  }
+  return imu;
+}
+
+ImuParams recordingImuParams(const RunConfig& config, const std::optional<ImuParams>& dataset) {
+  ImuParams imu = statedImuParams(config, dataset);
+  imu.accel_noise_density *= config.accel_noise_scale;
+  imu.accel_random_walk *= config.accel_random_walk_scale;
+  return imu;
 }
 
 PipelineParams pipelineParamsFrom(const RunConfig& config, double focal_length_px,

@@ -16,6 +16,8 @@ TEST(RunConfig, PrintedConfigurationLoadsBackToTheSameValues) {
   c.estimator.imu.accel_random_walk = 7e-3;
   c.estimator.imu.gravity_w = Vec3(0, 0, -9.80665);
   c.use_dataset_imu_noise = false;
+  c.accel_noise_scale = 2.5;
+  c.accel_random_walk_scale = 0.5;
   c.estimator.pixel_sigma = 0.75;
   c.max_reprojection_error_px = 4.5;
   c.estimator.triangulation.min_parallax_deg = 2.5;
@@ -36,6 +38,8 @@ TEST(RunConfig, PrintedConfigurationLoadsBackToTheSameValues) {
   EXPECT_EQ(r.estimator.imu.gyro_noise_density, 1.25e-4);
   EXPECT_EQ(r.estimator.imu.gravity_w.z(), -9.80665);
   EXPECT_FALSE(r.use_dataset_imu_noise);
+  EXPECT_EQ(r.accel_noise_scale, 2.5);
+  EXPECT_EQ(r.accel_random_walk_scale, 0.5);
   EXPECT_EQ(r.estimator.triangulation.refinement_iterations, 7);
   EXPECT_EQ(r.estimator.isam2.relinearize_thresholds.at('x')(3), 0.02);
   EXPECT_EQ(r.estimator.isam2.relinearize_thresholds.at('x')(0), 0.005);  // untouched
@@ -45,6 +49,40 @@ TEST(RunConfig, PrintedConfigurationLoadsBackToTheSameValues) {
   EXPECT_EQ(r.estimator.warmup_keyframes, 4);
   // The defaults differ from every value set above, so the round trip is not vacuous.
   EXPECT_NE(formatRunConfig(RunConfig{}), text);
+}
+
+TEST(RunConfig, ARecordingsImuNoiseIsTheStatedOneWithTheAccelerometerScales) {
+  ImuParams dataset;
+  dataset.gyro_noise_density = 1e-4;
+  dataset.accel_noise_density = 2e-3;
+  dataset.gyro_random_walk = 2e-5;
+  dataset.accel_random_walk = 3e-3;
+  dataset.gravity_w = Vec3(0, 0, -1.0);  // a dataset's gravity is never taken
+  RunConfig c;
+  c.estimator.imu.gravity_w = Vec3(0, 0, -9.80665);
+  c.estimator.imu.accel_noise_density = 5e-3;
+  c.estimator.imu.accel_random_walk = 1e-3;
+  // The defaults: x4 white noise, x0.25 random walk, on the dataset's densities.
+  ImuParams imu = recordingImuParams(c, dataset);
+  EXPECT_DOUBLE_EQ(imu.accel_noise_density, 8e-3);
+  EXPECT_DOUBLE_EQ(imu.accel_random_walk, 7.5e-4);
+  EXPECT_EQ(imu.gyro_noise_density, 1e-4);  // the gyroscope as stated
+  EXPECT_EQ(imu.gyro_random_walk, 2e-5);
+  EXPECT_EQ(imu.gravity_w.z(), -9.80665);
+  const ImuParams stated = statedImuParams(c, dataset);
+  EXPECT_EQ(stated.accel_noise_density, 2e-3);
+  EXPECT_EQ(stated.accel_random_walk, 3e-3);
+  // Without dataset noise (or not using it), the imu section's densities are scaled.
+  EXPECT_DOUBLE_EQ(recordingImuParams(c, std::nullopt).accel_noise_density, 2e-2);
+  c.use_dataset_imu_noise = false;
+  EXPECT_DOUBLE_EQ(recordingImuParams(c, dataset).accel_random_walk, 2.5e-4);
+  // Scales of 1 use the stated noise.
+  testing::TempDir dir;
+  const RunConfig one = loadRunConfig(dir.write(
+      "c.yaml", "imu:\n  accelerometer_noise_scale: 1\n  accelerometer_random_walk_scale: 1\n"));
+  imu = recordingImuParams(one, dataset);
+  EXPECT_EQ(imu.accel_noise_density, 2e-3);
+  EXPECT_EQ(imu.accel_random_walk, 3e-3);
 }
 
 TEST(RunConfig, APartialFileChangesOnlyItsKeys) {
@@ -85,6 +123,8 @@ TEST(RunConfig, BadFilesAreRefusedWithLineAndKey) {
   expectRefused("imu:\n  use_dataset_noise: maybe\n", 2, "imu.use_dataset_noise",
                 "expected true or false");
   expectRefused("imu:\n  gravity_z: 0.1\n", 2, "imu.gravity_z", "not a plausible gravity");
+  expectRefused("imu:\n  accelerometer_noise_scale: 0\n", 2, "imu.accelerometer_noise_scale",
+                "outside the allowed");
   expectRefused("dataset:\n  imu_gap_policy: ignore\n", 2, "dataset.imu_gap_policy",
                 "not one of refuse, bridge");
   expectRefused("vision: [1, 2]\n", 1, "vision", "expected a map");

@@ -29,10 +29,11 @@ struct PipelineRun {
 
 /// Feeds a dataset to the pipeline, frame by frame.
 PipelineRun runDataset(const Dataset& d, std::size_t max_frames = 1u << 30) {
-  RunConfig config;
-  if (d.imu_noise) config.estimator.imu = *d.imu_noise;
+  const RunConfig config;
   std::shared_ptr<const CameraModel> camera = d.camera->makeModel();
-  VioPipeline vio(pipelineParamsFrom(config, camera->focalLength(), d.camera->T_b_c), camera);
+  PipelineParams pp = pipelineParamsFrom(config, camera->focalLength(), d.camera->T_b_c);
+  pp.estimator.imu = recordingImuParams(config, d.imu_noise);  // as mvio run does
+  VioPipeline vio(pp, camera);
   PipelineRun r;
   std::size_t k = 0;
   for (std::size_t i = 0; i < d.images.size() && i < max_frames; ++i) {
@@ -152,11 +153,12 @@ TEST(VioPipelineReal, Mh05InitialisesInFlightAndStaysNearTheTruth) {
   o.alignment = eval::Alignment::kSe3;
   const eval::EvalResult e = eval::evaluate(r.online, d.ground_truth, o);
   EXPECT_GE(e.matched, r.online.size() - 1);
-  // Issue 6's target is 0.10 m; measured 0.10-0.12 m depending on the configuration
-  // (docs/benchmarks.md). This bound catches a regression, not the target.
-  EXPECT_LE(e.ate_m.rmse, 0.15) << "over " << e.distance_m << " m";
-  // The smoothed keyframes: 0.019 m with track segments (0.035 m without); a back-end that
-  // lost the vision constraints drifts by decimetres.
+  // Issue 6's target: 0.084 m measured with the accelerometer noise of a recording in flight
+  // (RunConfig::accel_noise_scale); 0.120 m with the stated noise (docs/benchmarks.md,
+  // "Accelerometer noise in flight").
+  EXPECT_LE(e.ate_m.rmse, 0.10) << "over " << e.distance_m << " m";
+  // The smoothed keyframes: 0.017 m; a back-end that lost the vision constraints drifts by
+  // decimetres.
   const eval::EvalResult es = eval::evaluate(r.smoothed, d.ground_truth, o);
   EXPECT_GE(r.smoothed.size(), 40u);
   EXPECT_LE(es.ate_m.rmse, 0.05) << "over " << es.distance_m << " m";

@@ -5,6 +5,7 @@
 /// then command-line options. Unknown keys, wrong types and out-of-range values are
 /// InputErrors naming the file, line and key. `mvio run --print-config` prints the values in
 /// force in the same format, so its output is a valid configuration file.
+#include <optional>
 #include <string>
 
 #include <mvio/io/dataset.h>
@@ -21,6 +22,19 @@ struct RunConfig {
   /// Take the IMU noise densities from the dataset's sensor.yaml (or Kalibr IMU YAML) when it
   /// has one; otherwise the imu section is used.
   bool use_dataset_imu_noise = true;
+  /// Recordings only (simulated and rendered sequences know their noise exactly): the
+  /// accelerometer's white noise density and bias random walk used are these multiples of
+  /// the stated ones (the dataset's, or the imu section's). A density measured on a still
+  /// IMU (datasheet, Allan variance) understates the error of a keyframe interval in flight:
+  /// on EuRoC MH_05 the velocity increments over 0.1-0.2 s differ from the ground truth's by
+  /// 5-10 times what the stated 0.002 m/s^2/sqrt(Hz) predicts (rotor vibration; Kalibr's own
+  /// example for this IMU, the ADIS16448, states 0.01). With the white noise raised, the
+  /// bias random walk EuRoC states (0.003 m/s^3/sqrt(Hz); Kalibr's example for the same IMU
+  /// 0.0002) lets the scale of the smoothed trajectory drift, hence the lower walk.
+  /// docs/benchmarks.md, "Accelerometer noise in flight", has the measurements and what the
+  /// scales do; 1 and 1 use the stated noise.
+  double accel_noise_scale = 4.0;
+  double accel_random_walk_scale = 0.25;
   DatasetOptions dataset;
   /// A new keyframe every this many camera frames (simulated sequence, known association).
   int keyframe_every_frames = 10;
@@ -28,6 +42,14 @@ struct RunConfig {
   /// of `pipeline.estimator` is ignored: `estimator` above is used).
   PipelineParams pipeline;
 };
+
+/// The stated IMU noise of a recording: the dataset's densities when it has them and
+/// `config.use_dataset_imu_noise`, else `config.estimator.imu`'s. Gravity is always the
+/// configuration's.
+ImuParams statedImuParams(const RunConfig& config, const std::optional<ImuParams>& dataset);
+/// The IMU noise the estimator uses on a recording: the stated noise with the accelerometer
+/// scales applied.
+ImuParams recordingImuParams(const RunConfig& config, const std::optional<ImuParams>& dataset);
 
 /// The pipeline parameters for a camera with this focal length [px] and extrinsic.
 PipelineParams pipelineParamsFrom(const RunConfig& config, double focal_length_px,
