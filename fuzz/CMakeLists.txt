@@ -1,6 +1,6 @@
 # libFuzzer targets, one per reader of outside input (scripts/fuzz.sh configures, builds and
 # runs them). Each links the module it fuzzes; the libraries get the coverage instrumentation
-# from the flags scripts/fuzz.sh sets (-fsanitize=fuzzer-no-link,address,undefined), and the
+# from MVIO_SANITIZE=fuzzer-no-link,address,undefined (scripts/fuzz.sh sets it), and the
 # targets add libFuzzer itself (its main) here.
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "MVIO_FUZZ needs clang and libFuzzer: configure with CXX=clang++ "

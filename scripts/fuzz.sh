@@ -15,12 +15,14 @@ max_len=4096  # bytes; the seeds are cut to fit
 fixtures=tests/fixtures
 regressions=$fixtures/fuzz_regressions
 
-# The libraries get coverage instrumentation and the sanitizers; fuzz/CMakeLists.txt adds
-# -fsanitize=fuzzer (libFuzzer's main) to the targets. -O1 -g: fast enough, readable reports.
-sanitize="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined"
+# The libraries get coverage instrumentation and the sanitizers through the MVIO_SANITIZE
+# option (as scripts/sanitize.sh; it adds -fno-sanitize-recover=undefined and
+# -fno-omit-frame-pointer); fuzz/CMakeLists.txt adds -fsanitize=fuzzer (libFuzzer's main) to
+# the targets. -O1 -g: fast enough, readable reports. CMAKE_CXX_FLAGS is emptied for build
+# folders configured by earlier versions of this script, which passed the flags there.
 bash scripts/build-lock env CC=clang CXX=clang++ cmake -S . -B "$build" \
   -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g -DNDEBUG" \
-  -DCMAKE_CXX_FLAGS="$sanitize -fno-omit-frame-pointer" \
+  -DCMAKE_CXX_FLAGS="" -DMVIO_SANITIZE=fuzzer-no-link,address,undefined \
   -DMVIO_FUZZ=ON -DMVIO_BUILD_TESTS=OFF -DMVIO_BUILD_BENCH=OFF >/dev/null
 
 # The seed files of each target (cut to their first rows by seed()).
