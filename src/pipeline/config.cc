@@ -192,6 +192,9 @@ std::vector<Param> table(RunConfig& c) {
           "into a prior and restart the smoother from it (0: keep every keyframe)");
   integer("isam2", "extra_steps", &e.extra_updates, 0, 20, "",
           "extra relinearise-and-solve steps after each keyframe's update");
+  flag("isam2", "extra_steps_warmup_only", &e.extra_updates_warmup_only,
+       "the extra steps only during the warm-up (isam2.warmup_keyframes); after it, one step "
+       "per keyframe");
   integer("isam2", "relinearize_newest", &e.relinearize_newest, 0, 1000, "keyframes",
           "relinearise the newest this many keyframes' states at every step, whatever the "
           "thresholds (0: thresholds only)");

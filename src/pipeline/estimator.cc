@@ -159,7 +159,8 @@ KeyframeEstimate Estimator::addKeyframe(
     throw InputError("Estimator::addKeyframe", 0, "",
                      fmt::format("back-end update failed at keyframe {}: {}", j, r.message));
   }
-  for (int k = 0; k < params_.extra_updates; ++k) {
+  const int steps = warm || !params_.extra_updates_warmup_only ? params_.extra_updates : 0;
+  for (int k = 0; k < steps; ++k) {
     const Isam2Result extra = isam_->update({}, {}, {}, newestStates(j, warm));
     if (!extra.ok()) {
       throw InputError("Estimator::addKeyframe", 0, "",

@@ -28,6 +28,7 @@ TEST(RunConfig, PrintedConfigurationLoadsBackToTheSameValues) {
   c.estimator.isam2.relinearize_thresholds['b'].head<3>().setConstant(0.001);
   c.estimator.isam2.wildfire_threshold = 0.01;
   c.estimator.warmup_keyframes = 4;
+  c.estimator.extra_updates_warmup_only = false;
   c.dataset.imu_gap_policy = ImuGapPolicy::kRefuse;
   c.dataset.max_imu_gap_s = 0.04;
   c.keyframe_every_frames = 5;
@@ -47,6 +48,7 @@ TEST(RunConfig, PrintedConfigurationLoadsBackToTheSameValues) {
   EXPECT_EQ(r.dataset.imu_gap_policy, ImuGapPolicy::kRefuse);
   EXPECT_EQ(r.keyframe_every_frames, 5);
   EXPECT_EQ(r.estimator.warmup_keyframes, 4);
+  EXPECT_FALSE(r.estimator.extra_updates_warmup_only);
   // The defaults differ from every value set above, so the round trip is not vacuous.
   EXPECT_NE(formatRunConfig(RunConfig{}), text);
 }

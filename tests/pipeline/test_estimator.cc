@@ -221,12 +221,14 @@ TEST(Estimator, WarmUpRelinearisesEveryStateWhileTheGraphIsSmall) {
 // linearisation point moves from the IMU prediction to the first update's estimate, so what
 // is left between the point and the estimate is the second Gauss-Newton step only. Without
 // the warm-up (and with threshold relinearisation off) the point stays at the prediction.
-std::vector<double> newestPointOffsets(int warmup) {
+std::vector<double> newestPointOffsets(int warmup, int relinearize_newest = 0,
+                                       bool extra_warmup_only = true) {
   const sim::VioScenario sc = shortScenario();
   EstimatorParams p = paramsFor(sc);
   p.isam2.enable_relinearization = false;
-  p.relinearize_newest = 0;
+  p.relinearize_newest = relinearize_newest;
   p.extra_updates = 1;
+  p.extra_updates_warmup_only = extra_warmup_only;
   p.warmup_keyframes = warmup;
   std::vector<double> offsets;
   FromTruth run(sc, p);
@@ -257,6 +259,33 @@ TEST(Estimator, WarmUpRelinearisesTheNewStateInTheExtraStep) {
   };
   EXPECT_LT(sum(warm, 1, 5), 0.25 * sum(cold, 1, 5));
   EXPECT_GT(sum(warm, 6, 8), 0.25 * sum(cold, 6, 8));
+}
+
+// After the warm-up a keyframe gets one step (EstimatorParams::extra_updates_warmup_only):
+// with the newest state relinearised at every step, the extra step moves its linearisation
+// point from the IMU prediction to the first step's estimate; without the extra step the
+// point stays at the prediction, a whole Gauss-Newton step from the estimate.
+TEST(Estimator, TheExtraStepEndsWithTheWarmUp) {
+  const std::vector<double> only = newestPointOffsets(3, 1, true);
+  const std::vector<double> always = newestPointOffsets(3, 1, false);
+  ASSERT_GE(only.size(), 8u);
+  ASSERT_GE(always.size(), 8u);
+  for (std::size_t j = 1; j <= 8; ++j) {
+    std::cout << "keyframe " << j << ": estimate - linearisation point " << only[j - 1]
+              << " m with the extra step in the warm-up only, " << always[j - 1]
+              << " m with it at every keyframe\n";
+  }
+  // The warm-up (keyframes 1-2) is the same either way.
+  for (std::size_t j = 1; j <= 2; ++j) EXPECT_EQ(only[j - 1], always[j - 1]) << j;
+  double a = 0.0, b = 0.0;
+  for (std::size_t j = 4; j <= 8; ++j) {
+    a += only[j - 1];
+    b += always[j - 1];
+  }
+  // Measured: 0.184 m against 0.067 m over keyframes 4-8 (seeded); keyframe 3, the first
+  // past the warm-up, 0.051 against 0.005 m.
+  EXPECT_GT(a, 2.0 * b);
+  EXPECT_GT(only[2], 5.0 * always[2]);
 }
 
 // What the warm-up is for: the first keyframes' covariance comes closer to their error.

@@ -153,11 +153,11 @@ TEST(VioPipelineReal, Mh05InitialisesInFlightAndStaysNearTheTruth) {
   o.alignment = eval::Alignment::kSe3;
   const eval::EvalResult e = eval::evaluate(r.online, d.ground_truth, o);
   EXPECT_GE(e.matched, r.online.size() - 1);
-  // Issue 6's target: 0.084 m measured with the accelerometer noise of a recording in flight
-  // (RunConfig::accel_noise_scale); 0.120 m with the stated noise (docs/benchmarks.md,
-  // "Accelerometer noise in flight").
+  // Issue 6's target: 0.055 m measured with the accelerometer noise of a recording in flight
+  // (RunConfig::accel_noise_scale); 0.120 m with the stated noise and an extra step at every
+  // keyframe (docs/benchmarks.md, "Accelerometer noise in flight").
   EXPECT_LE(e.ate_m.rmse, 0.10) << "over " << e.distance_m << " m";
-  // The smoothed keyframes: 0.017 m; a back-end that lost the vision constraints drifts by
+  // The smoothed keyframes: 0.014 m; a back-end that lost the vision constraints drifts by
   // decimetres.
   const eval::EvalResult es = eval::evaluate(r.smoothed, d.ground_truth, o);
   EXPECT_GE(r.smoothed.size(), 40u);

@@ -62,6 +62,13 @@ struct EstimatorParams {
   /// one Gauss-Newton step from the IMU prediction can leave the estimate short of the
   /// optimum its covariance describes.
   int extra_updates = 1;
+  /// ... only while the warm-up (below) lasts; after it, one step per keyframe. Over 400
+  /// simulated runs of 4 s the extra step takes the NEES at 0.5 s from 10.7 to 6.6 (6 if
+  /// consistent); past the warm-up it no longer changes the consistency (50 runs of 80 s:
+  /// 6.20 with it in the warm-up only, 6.21 at every keyframe), while on MH_05 it took the
+  /// back-end median from 3.1 to 6.7 ms (docs/benchmarks.md, "The extra step after the
+  /// warm-up").
+  bool extra_updates_warmup_only = true;
   /// Relinearise the states of the newest this many keyframes at every update and extra
   /// step, whatever the thresholds (0: thresholds only). Their Delta is the largest and the
   /// new factors are linearised at them, so stale points there make the estimate
