@@ -214,8 +214,11 @@ void Estimator::marginalizeAllButNewest() {
     done.push_back(std::move(e));
   }
   // The joint marginal of (T_j, v_j, b_j) in the tangent order [dphi, dp, dv, db_g, db_a]
-  // of StatePriorFactor, at the linearisation point; the prior's mean is the estimate (the
-  // two differ by the last Delta, small after the extra steps).
+  // of StatePriorFactor, at the linearisation point; the prior's mean is the estimate. The
+  // two differ by the last Delta: after the warm-up, with one step per keyframe
+  // (extra_updates_warmup_only), that is the newest state's first Gauss-Newton step from its
+  // IMU prediction (centimetres on the simulated sequence), which moves the Jacobians the
+  // covariance is built from very little.
   const MatX cov = isam_->jointMarginalCovariance({X(j), V(j), B(j)});
   const Mat15 sym = 0.5 * (cov + cov.transpose());
   if (!sym.allFinite() || Eigen::LLT<Mat15>(sym).info() != Eigen::Success) {
