@@ -663,6 +663,8 @@ void addExperimentCommand(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   eu->add_option("--seed", eo->params.seed, "random seed")->capture_default_str();
   eu->callback([eo, exit_code] { *exit_code = runEulerExperiment(*eo); });
+
+  addSequencesCommand(cmd, exit_code);
 }
 
 }  // namespace mvio::app

@@ -10,5 +10,7 @@ void addRunCommand(CLI::App& app, int* exit_code);
 void addExperimentCommand(CLI::App& app, int* exit_code);
 void addSimulateCommand(CLI::App& app, int* exit_code);
 void addEvalCommand(CLI::App& app, int* exit_code);
+/// `mvio experiment sequences`, registered under `experiment` by addExperimentCommand.
+void addSequencesCommand(CLI::App* experiment, int* exit_code);
 
 }  // namespace mvio::app

@@ -40,6 +40,8 @@ mvio_add_test(test_renderer SOURCES sim/test_renderer.cc DEPS mvio::sim mvio::io
 add_dependencies(test_renderer mvio)
 mvio_add_test(test_cli_run SOURCES cli/test_cli_run.cc DEPS mvio::io nlohmann_json::nlohmann_json)
 add_dependencies(test_cli_run mvio)
+mvio_add_test(test_cli_sequences SOURCES cli/test_cli_sequences.cc DEPS mvio::core nlohmann_json::nlohmann_json)
+add_dependencies(test_cli_sequences mvio)
 mvio_add_test(test_frontend SOURCES frontend/test_tracker.cc DEPS mvio::frontend mvio::sim mvio::io)
 mvio_add_test(test_faults SOURCES pipeline/test_faults.cc DEPS mvio::experiments)
 mvio_add_test(test_vio_pipeline SOURCES pipeline/test_vio_pipeline.cc
