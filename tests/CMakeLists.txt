@@ -38,6 +38,8 @@ mvio_add_test(test_pipeline SOURCES pipeline/test_estimator.cc pipeline/test_con
 mvio_add_test(test_sim SOURCES sim/test_trajectory.cc DEPS mvio::sim)
 mvio_add_test(test_renderer SOURCES sim/test_renderer.cc DEPS mvio::sim mvio::io mvio::opencv)
 add_dependencies(test_renderer mvio)
+mvio_add_test(test_replay SOURCES sim/test_replay.cc DEPS mvio::experiments mvio::io)
+add_dependencies(test_replay mvio)
 mvio_add_test(test_cli_run SOURCES cli/test_cli_run.cc DEPS mvio::io nlohmann_json::nlohmann_json)
 add_dependencies(test_cli_run mvio)
 mvio_add_test(test_cli_sequences SOURCES cli/test_cli_sequences.cc DEPS mvio::core nlohmann_json::nlohmann_json)

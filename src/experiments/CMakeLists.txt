@@ -1,3 +1,4 @@
 find_package(Threads REQUIRED)
 mvio_add_module(experiments SOURCES bias_correction.cc monte_carlo.cc euler_comparison.cc faults.cc
-                DEPS mvio::pipeline mvio::sim mvio::imu mvio::eval Threads::Threads)
+                replay.cc
+                DEPS mvio::pipeline mvio::sim mvio::imu mvio::io mvio::eval Threads::Threads)

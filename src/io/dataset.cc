@@ -159,6 +159,21 @@ CameraCalibration readKalibrCamchain(const std::string& path, const std::string&
   return c;
 }
 
+std::vector<Timestamp> readEurocFrameTimes(const std::string& path) {
+  CsvReader csv(path, {"timestamp", "filename"});
+  std::vector<Timestamp> out;
+  while (csv.next()) {
+    const Timestamp t = csv.integer(0);
+    if (!out.empty() && t <= out.back()) {
+      csv.fail(0, fmt::format("timestamp {} {} (previous row {})", t,
+                              t == out.back() ? "is duplicated" : "goes backwards", out.back()));
+    }
+    out.push_back(t);
+  }
+  if (out.empty()) throw InputError(path, 0, "", "no frames listed");
+  return out;
+}
+
 std::vector<ImageEntry> readEurocImageList(const std::string& path,
                                            const std::string& image_folder) {
   CsvReader csv(path, {"timestamp", "filename"});

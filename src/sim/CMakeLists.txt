@@ -1,4 +1,5 @@
 mvio_add_module(sim SOURCES trajectory.cc imu_simulator.cc vio_scenario.cc renderer.cc
+                recorded_trajectory.cc
                 DEPS mvio::imu mvio::vision)
 # See MVIO_SANITIZE_RENDERER (top-level CMakeLists.txt): in a sanitized build the renderer
 # alone is compiled without the checks (with UBSan's alone, its Eigen expressions are not

@@ -103,6 +103,28 @@ SceneParams sceneParamsFor(const VioScenarioParams& p) {
   return s;
 }
 
+SceneParams boxRoomAround(const std::vector<Vec3>& path, std::uint64_t seed) {
+  MVIO_ASSERT(!path.empty(), "boxRoomAround: an empty path");
+  Vec3 lo = path.front(), hi = path.front();
+  for (const Vec3& p : path) {
+    MVIO_ASSERT(p.allFinite(), "boxRoomAround: a non-finite point");
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  SceneParams s;
+  s.shape = RoomShape::kBox;
+  s.seed = seed;
+  const double margin = std::max(1.5, 0.25 * std::max(hi.x() - lo.x(), hi.y() - lo.y()));
+  const double cell = s.texel;
+  const auto down = [cell](double v) { return cell * std::floor(v / cell); };
+  const auto up = [cell](double v) { return cell * std::ceil(v / cell); };
+  s.box_min = Vec2(down(lo.x() - margin), down(lo.y() - margin));
+  s.box_max = Vec2(up(hi.x() + margin), up(hi.y() + margin));
+  s.floor_z = down(lo.z() - 1.0);
+  s.room_height = up(hi.z() + std::max(2.0, margin)) - s.floor_z;
+  return s;
+}
+
 // ---------------------------------------------------------------------------------------
 // Scene
 
@@ -123,22 +145,33 @@ void Scene::Texture::fill(long c0, long c1, long r0, long r1, std::uint8_t value
 }
 
 Scene::Scene(const SceneParams& params) : p_(params) {
-  const double R = p_.room_radius, H = p_.room_height;
-  MVIO_ASSERT(R > 0 && H > 0 && p_.texel > 0 && p_.texel < 0.1 * std::min(R, H),
-              "scene: radius {}, height {}, texel {}", R, H, p_.texel);
+  const bool box = p_.shape == RoomShape::kBox;
+  const double H = p_.room_height;
+  const Vec2 lo = box ? p_.box_min : Vec2(-p_.room_radius, -p_.room_radius);
+  const Vec2 hi = box ? p_.box_max : Vec2(p_.room_radius, p_.room_radius);
+  const double smallest = std::min({0.5 * (hi.x() - lo.x()), 0.5 * (hi.y() - lo.y()), H});
+  MVIO_ASSERT(lo.allFinite() && hi.allFinite() && std::isfinite(p_.floor_z) && H > 0 &&
+                  smallest > 0 && p_.texel > 0 && p_.texel < 0.1 * smallest,
+              "scene: extent [{}, {}] x [{}, {}] x [{}, {} + {}], texel {}", lo.x(), hi.x(),
+              lo.y(), hi.y(), p_.floor_z, p_.floor_z, H, p_.texel);
   MVIO_ASSERT(p_.min_size >= p_.texel && p_.max_size >= p_.min_size && p_.coverage >= 0,
               "scene: rectangle sizes [{}, {}], coverage {}", p_.min_size, p_.max_size,
               p_.coverage);
+  ceiling_z_ = p_.floor_z + H;
+  wall_length_ = box ? 2.0 * ((hi.x() - lo.x()) + (hi.y() - lo.y())) : kTwoPi * p_.room_radius;
   Texture& wall = texture(Surface::kWall);
-  wall.cols = static_cast<int>(std::lround(kTwoPi * R / p_.texel));
+  wall.cols = static_cast<int>(std::lround(wall_length_ / p_.texel));
   wall.rows = static_cast<int>(std::lround(H / p_.texel));
-  wall.du = kTwoPi * R / wall.cols;
+  wall.du = wall_length_ / wall.cols;
   wall.dv = H / wall.rows;
+  wall.v0 = p_.floor_z;
   wall.wrap_u = true;
   for (Surface s : {Surface::kFloor, Surface::kCeiling}) {
     Texture& t = texture(s);
-    t.cols = t.rows = static_cast<int>(std::ceil(2.0 * R / p_.texel));
-    t.u0 = t.v0 = -R;
+    t.cols = static_cast<int>(std::ceil((hi.x() - lo.x()) / p_.texel - 1e-9));
+    t.rows = static_cast<int>(std::ceil((hi.y() - lo.y()) / p_.texel - 1e-9));
+    t.u0 = lo.x();
+    t.v0 = lo.y();
     t.du = t.dv = p_.texel;
   }
   for (Texture& t : tex_) {
@@ -183,27 +216,36 @@ Scene::Scene(const SceneParams& params) : p_(params) {
 }
 
 bool Scene::contains(const Vec3& p) const {
-  return p.head<2>().squaredNorm() < p_.room_radius * p_.room_radius && p.z() > 0.0 &&
-         p.z() < p_.room_height;
+  const bool inside_walls =
+      p_.shape == RoomShape::kBox
+          ? p.x() > p_.box_min.x() && p.x() < p_.box_max.x() && p.y() > p_.box_min.y() &&
+                p.y() < p_.box_max.y()
+          : p.head<2>().squaredNorm() < p_.room_radius * p_.room_radius;
+  return inside_walls && p.z() > p_.floor_z && p.z() < ceiling_z_;
 }
 
 inline Surface Scene::hitFromInside(const Vec3& o, const Vec3& d, double* t) const {
   double t_wall = std::numeric_limits<double>::infinity();
   const double a = d.x() * d.x() + d.y() * d.y();
-  if (a > 0.0) {  // |o_xy + t d_xy|^2 = R^2: the positive root (c < 0 inside)
+  if (p_.shape == RoomShape::kBox) {
+    if (d.x() != 0.0) t_wall = ((d.x() > 0.0 ? p_.box_max.x() : p_.box_min.x()) - o.x()) / d.x();
+    if (d.y() != 0.0) {
+      t_wall = std::min(t_wall, ((d.y() > 0.0 ? p_.box_max.y() : p_.box_min.y()) - o.y()) / d.y());
+    }
+  } else if (a > 0.0) {  // |o_xy + t d_xy|^2 = R^2: the positive root (c < 0 inside)
     const double b = o.x() * d.x() + o.y() * d.y();
     const double c = o.x() * o.x() + o.y() * o.y() - p_.room_radius * p_.room_radius;
     const double sq = std::sqrt(b * b - a * c);
     t_wall = b <= 0.0 ? (sq - b) / a : -c / (b + sq);  // no cancellation either way
   }
   if (d.z() < 0.0) {
-    const double t_floor = -o.z() / d.z();
+    const double t_floor = (p_.floor_z - o.z()) / d.z();
     if (t_floor <= t_wall) {
       *t = t_floor;
       return Surface::kFloor;
     }
   } else if (d.z() > 0.0) {
-    const double t_ceiling = (p_.room_height - o.z()) / d.z();
+    const double t_ceiling = (ceiling_z_ - o.z()) / d.z();
     if (t_ceiling <= t_wall) {
       *t = t_ceiling;
       return Surface::kCeiling;
@@ -215,6 +257,33 @@ inline Surface Scene::hitFromInside(const Vec3& o, const Vec3& d, double* t) con
 
 inline Vec2 Scene::surfaceCoordinates(Surface s, const Vec3& p) const {
   if (s != Surface::kWall) return p.head<2>();
+  if (p_.shape == RoomShape::kBox) {
+    // The side the point lies on (the nearest wall plane), then the distance along the
+    // perimeter: y = y_min, x = x_max, y = y_max, x = x_min, counter-clockwise.
+    const Vec2 &lo = p_.box_min, &hi = p_.box_max;
+    const double lx = hi.x() - lo.x(), ly = hi.y() - lo.y();
+    const double d[4] = {std::abs(p.y() - lo.y()), std::abs(p.x() - hi.x()),
+                         std::abs(p.y() - hi.y()), std::abs(p.x() - lo.x())};
+    const int side = static_cast<int>(std::min_element(d, d + 4) - d);
+    double u = 0.0;
+    switch (side) {
+      case 0:
+        u = p.x() - lo.x();
+        break;
+      case 1:
+        u = lx + (p.y() - lo.y());
+        break;
+      case 2:
+        u = lx + ly + (hi.x() - p.x());
+        break;
+      default:
+        u = 2.0 * lx + ly + (hi.y() - p.y());
+        break;
+    }
+    if (u < 0.0) u += wall_length_;
+    if (u >= wall_length_) u -= wall_length_;
+    return Vec2(u, p.z());
+  }
   double angle = std::atan2(p.y(), p.x());
   if (angle < 0.0) angle += kTwoPi;
   return Vec2(p_.room_radius * angle, p.z());
@@ -235,22 +304,31 @@ std::optional<SurfaceHit> Scene::intersect(const Vec3& origin, const Vec3& direc
 Vec3 Scene::pointAt(Surface s, const Vec2& st) const {
   switch (s) {
     case Surface::kWall: {
+      if (p_.shape == RoomShape::kBox) {
+        const Vec2 &lo = p_.box_min, &hi = p_.box_max;
+        const double lx = hi.x() - lo.x(), ly = hi.y() - lo.y();
+        double u = std::fmod(st.x(), wall_length_);
+        if (u < 0.0) u += wall_length_;
+        if (u < lx) return Vec3(lo.x() + u, lo.y(), st.y());
+        if (u < lx + ly) return Vec3(hi.x(), lo.y() + (u - lx), st.y());
+        if (u < 2.0 * lx + ly) return Vec3(hi.x() - (u - lx - ly), hi.y(), st.y());
+        return Vec3(lo.x(), hi.y() - (u - 2.0 * lx - ly), st.y());
+      }
       const double angle = st.x() / p_.room_radius;
       return Vec3(p_.room_radius * std::cos(angle), p_.room_radius * std::sin(angle), st.y());
     }
     case Surface::kFloor:
-      return Vec3(st.x(), st.y(), 0.0);
+      return Vec3(st.x(), st.y(), p_.floor_z);
     case Surface::kCeiling:
-      return Vec3(st.x(), st.y(), p_.room_height);
+      return Vec3(st.x(), st.y(), ceiling_z_);
   }
   return Vec3::Zero();
 }
 
 std::uint8_t Scene::albedo(Surface s, const Vec2& st) const {
   if (s != Surface::kWall) return texture(s).at(st.x(), st.y());
-  const double perimeter = kTwoPi * p_.room_radius;
-  double u = std::fmod(st.x(), perimeter);
-  if (u < 0.0) u += perimeter;
+  double u = std::fmod(st.x(), wall_length_);
+  if (u < 0.0) u += wall_length_;
   return texture(s).at(u, st.y());
 }
 
@@ -407,7 +485,12 @@ GrayImage Renderer::render(const Scene& scene, const Pose3& T_w_c) const {
 }
 
 GrayImage Renderer::render(const Scene& scene, const Pose3& T_w_c, std::uint64_t noise_seed) const {
-  const std::vector<float> img = renderIntensities(scene, T_w_c);
+  return toImage(renderIntensities(scene, T_w_c), noise_seed);
+}
+
+GrayImage Renderer::toImage(const std::vector<float>& img, std::uint64_t noise_seed) const {
+  MVIO_ASSERT(img.size() == static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_),
+              "{} grey levels for a {}x{} image", img.size(), width_, height_);
   GrayImage out(width_, height_);
   std::mt19937_64 rng(noise_seed);
   std::normal_distribution<float> noise(0.0f, static_cast<float>(options_.noise_sigma));

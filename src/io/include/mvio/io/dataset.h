@@ -85,6 +85,10 @@ CameraCalibration readEurocCameraYaml(const std::string& path);
 /// Kalibr camchain YAML (cam0: T_cam_imu, camera_model, intrinsics, distortion_model,
 /// distortion_coeffs, resolution); `camera` names the entry.
 CameraCalibration readKalibrCamchain(const std::string& path, const std::string& camera = "cam0");
+/// The frame times of a cam0/data.csv (`timestamp [ns], filename`), strictly increasing;
+/// the images need not exist (a recording's frame times, e.g. to render frames at them).
+std::vector<Timestamp> readEurocFrameTimes(const std::string& path);
+
 /// cam0/data.csv (`timestamp [ns], filename`); the images are looked up in `image_folder`.
 std::vector<ImageEntry> readEurocImageList(const std::string& path,
                                            const std::string& image_folder);

@@ -1,7 +1,6 @@
 #pragma once
-/// Grayscale camera images of the simulated scenario: a textured model of its round room
-/// (cylindrical wall, floor, ceiling) rendered along the trajectory with the scenario's
-/// camera. The geometry is known exactly (Scene::intersect), so a tracked pixel can be
+/// Grayscale camera images of a textured room (the simulated scenario's round room, or a
+/// box room around a recorded trajectory) rendered along a trajectory with a camera model. The geometry is known exactly (Scene::intersect), so a tracked pixel can be
 /// back-projected to its 3D point and reprojected into another frame. Conventions
 /// (surface coordinates, pixel centres, sampling, noise): docs/conventions.md, "Rendered
 /// images".
@@ -19,9 +18,16 @@ namespace mvio::sim {
 enum class Surface : std::uint8_t { kWall, kFloor, kCeiling };
 const char* toString(Surface s);
 
+/// The room's walls: a cylinder about the z axis, or four planes (a box).
+enum class RoomShape : std::uint8_t { kRound, kBox };
+
 struct SceneParams {
-  double room_radius = 10.0;  ///< the cylindrical wall x^2 + y^2 = R^2 [m]
-  double room_height = 4.0;   ///< floor z = 0, ceiling z = room_height [m]
+  RoomShape shape = RoomShape::kRound;
+  double room_radius = 10.0;  ///< kRound: the cylindrical wall x^2 + y^2 = R^2 [m]
+  /// kBox: the walls x = box_min.x(), box_max.x() and y = box_min.y(), box_max.y() [m]
+  Vec2 box_min = Vec2(-10.0, -10.0), box_max = Vec2(10.0, 10.0);
+  double floor_z = 0.0;      ///< the floor's height [m]
+  double room_height = 4.0;  ///< ceiling z = floor_z + room_height [m]
   /// Texture cell [m]: the texture is constant on each cell, every edge lies on the cell
   /// grid, and no visible feature is narrower than a cell (1.5 px at 15 m).
   double texel = 0.05;
@@ -38,11 +44,20 @@ struct SceneParams {
 /// by its landmark seed.
 SceneParams sceneParamsFor(const VioScenarioParams& p);
 
+/// A box room around a path (e.g. a recording's camera positions), the texture seeded by
+/// `seed`: the path's extent plus a horizontal margin of a quarter of its larger side (at
+/// least 1.5 m) on every side, the floor 1 m below its lowest point and the ceiling that
+/// margin above its highest (at least 2 m), each snapped outwards to the texture cell. A
+/// machine-hall flight of 13 x 10 m gets a room of about 20 x 16 m, a Vicon-room flight of
+/// 4 x 6 m one of about 7 x 9 m.
+SceneParams boxRoomAround(const std::vector<Vec3>& path, std::uint64_t seed);
+
 struct SurfaceHit {
   Vec3 point = Vec3::Zero();  ///< world coordinates
   Surface surface = Surface::kWall;
-  /// Surface coordinates: wall (s, z) with arc length s = R atan2(y, x) in [0, 2 pi R);
-  /// floor and ceiling (x, y).
+  /// Surface coordinates: wall (s, z) with s the distance along the wall: the arc length
+  /// R atan2(y, x) in [0, 2 pi R) of a round room, for a box room the perimeter coordinate
+  /// counter-clockwise from the corner (x_min, y_min); floor and ceiling (x, y).
   Vec2 st = Vec2::Zero();
   double t = 0.0;  ///< point = origin + t direction
 };
@@ -73,6 +88,8 @@ class Scene {
 
   /// The narrowest feature the texture can show: its smallest cell [m].
   double minFeatureSize() const { return min_feature_; }
+  /// The wall's length along s: 2 pi R, or the box's perimeter [m].
+  double wallLength() const { return wall_length_; }
 
  private:
   friend class Renderer;
@@ -108,6 +125,8 @@ class Scene {
   SceneParams p_;
   Texture tex_[3];
   double min_feature_ = 1e9;
+  double wall_length_ = 0.0;
+  double ceiling_z_ = 0.0;
 };
 
 struct RenderOptions {
@@ -147,6 +166,9 @@ class Renderer {
   /// Noise-free, unquantised grey levels (row-major), after blur and vignetting.
   std::vector<float> renderIntensities(const Scene& scene, const Pose3& T_w_c,
                                        RenderStats* stats = nullptr) const;
+  /// The 8-bit image of grey levels from renderIntensities (e.g. averaged over an exposure):
+  /// Gaussian noise of options().noise_sigma drawn from `noise_seed`, rounded and clamped.
+  GrayImage toImage(const std::vector<float>& intensities, std::uint64_t noise_seed) const;
 
   const RenderOptions& options() const { return options_; }
   int width() const { return width_; }
