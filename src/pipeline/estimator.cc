@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <optional>
 
@@ -14,6 +15,11 @@ namespace {
 Key X(std::size_t i) { return symbol('x', i); }
 Key V(std::size_t i) { return symbol('v', i); }
 Key B(std::size_t i) { return symbol('b', i); }
+
+/// Longest hold of one IMU reading integrated as one step [s], and the step a longer hold
+/// (a bridged gap) is split into [s].
+constexpr double kMaxHeldStepS = 0.01;
+constexpr double kHeldSubstepS = 0.005;
 
 }  // namespace
 
@@ -42,10 +48,18 @@ Estimator::Estimator(const EstimatorParams& params, Timestamp t0_ns, const NavSt
 }
 
 void Estimator::integrateUntil(Timestamp t_ns) {
-  if (last_imu_ && t_ns > integrated_until_) {
-    pim_.integrate(last_imu_->omega_b, last_imu_->acc_b, nsToSeconds(t_ns - integrated_until_));
-    integrated_until_ = t_ns;
+  if (!last_imu_ || t_ns <= integrated_until_) return;
+  // A reading held longer than kMaxHeldStepS is an IMU gap the reader bridged: it is
+  // integrated in equal steps of at most kHeldSubstepS, the same reading with the white
+  // noise of as many samples. The covariance then grows with the gap as the continuous-time
+  // noise does, and a keyframe interval inside a gap still has the samples its factor needs
+  // (one held step alone makes dp and dv fully correlated and Sigma_ij singular).
+  const double dt = nsToSeconds(t_ns - integrated_until_);
+  const int steps = dt > kMaxHeldStepS ? static_cast<int>(std::ceil(dt / kHeldSubstepS)) : 1;
+  for (int k = 0; k < steps; ++k) {
+    pim_.integrate(last_imu_->omega_b, last_imu_->acc_b, dt / steps);
   }
+  integrated_until_ = t_ns;
 }
 
 void Estimator::addImu(const ImuSample& s) {

@@ -106,6 +106,40 @@ TEST(Estimator, RefusesOutOfOrderInput) {
   EXPECT_THROW(est.addKeyframe(sc.imu.samples[50].t_ns, {}), InputError);  // backwards
 }
 
+// A bridged IMU gap (the reader holds the last reading across it): a keyframe interval that
+// lies inside the gap still gets its IMU factor, whose covariance grows with the interval as
+// the continuous-time noise does, and the estimate stays close to the truth across it.
+TEST(Estimator, AKeyframeIntervalInsideAnImuGapGetsItsFactor) {
+  const sim::VioScenario sc = shortScenario();
+  const EstimatorParams p = paramsFor(sc);
+  Estimator est(p, 0, sc.truth(0), sc.trueBias(0));
+  const Timestamp gap_from = secondsToNs(1.0), gap_to = secondsToNs(1.305);
+  std::size_t k = 0;
+  const auto feedUntil = [&](Timestamp t) {
+    for (; k < sc.imu.samples.size() && sc.imu.samples[k].t_ns <= t; ++k) {
+      const Timestamp ts = sc.imu.samples[k].t_ns;
+      if (ts > gap_from && ts < gap_to) continue;  // dropped: the gap
+      est.addImu(sc.imu.samples[k]);
+    }
+  };
+  // Keyframes every 0.1 s; the ones at 1.1 and 1.2 s have no sample in their interval.
+  for (int i = 1; i <= 20; ++i) {
+    const Timestamp t = secondsToNs(0.1 * i);
+    feedUntil(t);
+    KeyframeEstimate e;
+    ASSERT_NO_THROW(e = est.addKeyframe(t, {})) << "keyframe at " << 0.1 * i << " s";
+    ASSERT_TRUE(e.T_w_b.translation().allFinite());
+    const double err = (e.T_w_b.translation() - sc.truth(t).position()).norm();
+    EXPECT_LT(err, t <= gap_from ? 0.05 : 0.5) << "keyframe at " << 0.1 * i << " s";
+  }
+  // Every interval has its IMU factor: 20 of them (combined factors), plus the prior.
+  std::size_t imu_factors = 0;
+  for (const auto& f : est.solver().factors().factors()) {
+    if (f && dynamic_cast<const CombinedImuFactor*>(f.get())) ++imu_factors;
+  }
+  EXPECT_EQ(imu_factors, 20u);
+}
+
 // An estimator started at the scenario's true first state, its first frame observed.
 struct FromTruth {
   FromTruth(const sim::VioScenario& sc, const EstimatorParams& p)
