@@ -47,7 +47,7 @@ add_dependencies(test_cli_sequences mvio)
 mvio_add_test(test_frontend SOURCES frontend/test_tracker.cc DEPS mvio::frontend mvio::sim mvio::io)
 mvio_add_test(test_faults SOURCES pipeline/test_faults.cc DEPS mvio::experiments)
 mvio_add_test(test_vio_pipeline SOURCES pipeline/test_vio_pipeline.cc
-              DEPS mvio::pipeline mvio::eval mvio::sim mvio::io)
+              DEPS mvio::pipeline mvio::eval mvio::sim mvio::io mvio::experiments)
 mvio_add_test(test_determinism SOURCES pipeline/test_determinism.cc DEPS mvio::pipeline mvio::sim)
 add_dependencies(test_determinism mvio)
 

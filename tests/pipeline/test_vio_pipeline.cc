@@ -5,11 +5,14 @@
 #include <gtest/gtest.h>
 
 #include <mvio/eval/trajectory_eval.h>
+#include <mvio/experiments/replay.h>
 #include <mvio/io/dataset.h>
 #include <mvio/io/image_io.h>
 #include <mvio/pipeline/config.h>
 #include <mvio/pipeline/vio_pipeline.h>
 #include <mvio/sim/renderer.h>
+
+#include "testing/temp_dir.h"
 
 namespace mvio {
 namespace {
@@ -161,6 +164,38 @@ TEST(VioPipelineReal, Mh05InitialisesInFlightAndStaysNearTheTruth) {
   // decimetres.
   const eval::EvalResult es = eval::evaluate(r.smoothed, d.ground_truth, o);
   EXPECT_GE(r.smoothed.size(), 40u);
+  EXPECT_LE(es.ate_m.rmse, 0.05) << "over " << es.distance_m << " m";
+}
+
+// The replay bed in the default run: the first 20 s of EuRoC V1_02_medium (a fixture: the
+// recorded IMU, ground truth and frame times), rendered by `mvio simulate --replay`'s library
+// function and run as `mvio run` runs a recording. It starts at rest on the ground and takes
+// off: a static start within 2 s of the first frame, one world frame throughout (no
+// re-initialisation), and the every-frame ATE within 0.05 m (0.023 m measured over 15 m).
+TEST(VioPipelineReplay, V1_02TakeOffInitialisesAtRestAndTracks) {
+  testing::TempDir dir;
+  const std::string out = (dir.path() / "replay").string();
+  const ReplaySummary rs =
+      writeReplay(std::string(MVIO_FIXTURES_DIR) + "/euroc_v1_02_20s", out, ReplayOptions());
+  ASSERT_EQ(rs.frames, 400u);
+  const Dataset d = openDataset(out);
+  const PipelineRun r = runDataset(d);
+  ASSERT_TRUE(r.first_initialized.has_value()) << "never initialised";
+  EXPECT_NE(r.first_initialized->event.find("static start"), std::string::npos)
+      << r.first_initialized->event;
+  EXPECT_LE(nsToSeconds(r.first_initialized->t_ns - d.images.front().t_ns), 2.0);
+  for (const FrameOutput& f : r.frames) {
+    EXPECT_EQ(f.event.find("re-initialising"), std::string::npos) << f.event;
+  }
+  EXPECT_EQ(r.online.size(), r.frames.size() - static_cast<std::size_t>(std::count_if(
+                                                    r.frames.begin(), r.frames.end(),
+                                                    [](const FrameOutput& f) { return !f.initialized; })));
+  eval::EvalOptions o;
+  o.alignment = eval::Alignment::kPosYaw;
+  const eval::EvalResult e = eval::evaluate(r.online, d.ground_truth, o);
+  EXPECT_GE(e.distance_m, 14.0);
+  EXPECT_LE(e.ate_m.rmse, 0.05) << "over " << e.distance_m << " m";
+  const eval::EvalResult es = eval::evaluate(r.smoothed, d.ground_truth, o);
   EXPECT_LE(es.ate_m.rmse, 0.05) << "over " << es.distance_m << " m";
 }
 
