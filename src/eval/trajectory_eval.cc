@@ -153,21 +153,36 @@ SimilarityTransform alignTrajectories(Alignment alignment, const std::vector<Pos
   }
   const Vec3 mean_src = src.rowwise().mean(), mean_dst = dst.rowwise().mean();
   const Eigen::Matrix3Xd a = src.colwise() - mean_src, b = dst.colwise() - mean_dst;
+  const auto rms = [n](const Eigen::MatrixXd& m) {
+    return std::sqrt(m.squaredNorm() / static_cast<double>(n));
+  };
+  // The mean rotation R_gt R_est^T of the pairs (the projection of their sum onto SO(3)).
+  const auto meanOrientationOffset = [&] {
+    Mat3 sum = Mat3::Zero();
+    for (std::size_t k = 0; k < n; ++k) {
+      sum += ground_truth[k].rotation().matrix() * estimate[k].rotation().matrix().transpose();
+    }
+    return SO3::projected(sum).matrix();
+  };
   if (alignment == Alignment::kPosYaw) {
-    // max over yaw of sum_k b_k . Rz(yaw) a_k: only the horizontal components depend on yaw.
-    const double c =
-        (a.row(0).array() * b.row(0).array() + a.row(1).array() * b.row(1).array()).sum();
-    const double s =
-        (a.row(0).array() * b.row(1).array() - a.row(1).array() * b.row(0).array()).sum();
     double yaw;
-    if (std::hypot(c, s) > 1e-12 * static_cast<double>(n)) {
-      yaw = std::atan2(s, c);
+    if (std::min(rms(a.topRows<2>()), rms(b.topRows<2>())) < kMinAlignmentSpreadM) {
+      // A near-static stretch: the yaw of the orientations' mean offset.
+      yaw = yawOf(meanOrientationOffset());
     } else {
-      // No horizontal motion: the yaw of the first pair's orientations.
-      yaw =
-          yawOf(ground_truth[0].rotation().matrix() * estimate[0].rotation().matrix().transpose());
+      // max over yaw of sum_k b_k . Rz(yaw) a_k: only the horizontal components depend on yaw.
+      const double c =
+          (a.row(0).array() * b.row(0).array() + a.row(1).array() * b.row(1).array()).sum();
+      const double s =
+          (a.row(0).array() * b.row(1).array() - a.row(1).array() * b.row(0).array()).sum();
+      yaw = std::atan2(s, c);
     }
     S.R = rotZ(yaw);
+    S.t = mean_dst - S.R * mean_src;
+    return S;
+  }
+  if (alignment == Alignment::kSe3 && std::min(rms(a), rms(b)) < kMinAlignmentSpreadM) {
+    S.R = meanOrientationOffset();
     S.t = mean_dst - S.R * mean_src;
     return S;
   }

@@ -181,6 +181,34 @@ TEST(Evaluate, PosYawRecoversYawAndTranslationButNotRoll) {
   EXPECT_LT(evaluate(est, gt_roll, withAlignment(Alignment::kSe3)).rotation_deg.rmse, 1e-7);
 }
 
+// A rig at rest (2.6 cm of jitter, the estimate 1 cm off in position and 0.5 deg in
+// orientation): the positions cannot fix the rotation of the alignment, which then comes from
+// the orientations; aligning by the jitter would turn the estimate by up to 180 deg.
+TEST(Evaluate, ANearStaticStretchAlignsByTheOrientationsAndDoesNotFlip) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> jitter(0.0, 0.01);
+  Trajectory gt, est;
+  SimilarityTransform truth;  // estimate frame -> ground-truth frame
+  truth.R = rotZ(70 * kDeg);
+  truth.t = Vec3(2, -1, 0.5);
+  for (int k = 0; k < 60; ++k) {
+    const Timestamp t = 1'000'000'000 + 50'000'000LL * k;
+    const Vec3 p_est(0.3 + jitter(rng), -0.2 + jitter(rng), 1.0 + jitter(rng));
+    const SO3 R_est = SO3::exp(Vec3(0.01, -0.02, 0.4));
+    est.push_back(state(t, Pose3(R_est, p_est)));
+    // The truth: the estimate mapped by `truth`, plus its own centimetre of disagreement.
+    const Vec3 p_gt = truth.R * p_est + truth.t + Vec3(jitter(rng), jitter(rng), jitter(rng));
+    const SO3 R_gt = SO3::fromMatrix(truth.R) * R_est * SO3::exp(Vec3(0, 0, 0.5 * kDeg));
+    gt.push_back(state(t, Pose3(R_gt, p_gt)));
+  }
+  for (Alignment a : {Alignment::kPosYaw, Alignment::kSe3}) {
+    const EvalResult r = evaluate(est, gt, withAlignment(a, {0.01}));
+    EXPECT_NEAR(r.transform.yawDeg(), 70.5, 0.2) << alignmentName(a);
+    EXPECT_LT(r.rotation_deg.rmse, 0.5) << alignmentName(a);
+    EXPECT_LT(r.ate_m.rmse, 0.05) << alignmentName(a);
+  }
+}
+
 TEST(Evaluate, NoneGivesTheRawError) {
   const Trajectory est = wobbly(100);
   SimilarityTransform shift;

@@ -70,9 +70,17 @@ Pose3 interpolatePose(const TrajectoryState& a, const TrajectoryState& b, Timest
 /// Both trajectories must have strictly increasing timestamps (InputError otherwise).
 Association associate(const Trajectory& estimate, const Trajectory& ground_truth, double max_gap_s);
 
+/// Below this spread of the positions (RMS distance from their mean, horizontal for posyaw)
+/// in either trajectory [m], the positions cannot fix the rotation of an se3 or posyaw
+/// alignment (a near-static stretch: the direction between points a few centimetres apart
+/// is their noise), and the rotation comes from the orientations instead.
+inline constexpr double kMinAlignmentSpreadM = 0.5;
+
 /// The alignment of `estimate` onto `ground_truth` (paired, same length >= 2) minimising the
-/// sum of squared position errors. InputError when it is undefined (Sim(3) on positions that
-/// do not spread).
+/// sum of squared position errors. Where the positions spread less than
+/// kMinAlignmentSpreadM, the rotation of se3 and posyaw is the mean of R_gt R_est^T over the
+/// pairs (its yaw alone for posyaw), and the translation maps the mean positions onto each
+/// other. InputError when it is undefined (Sim(3) on positions that do not spread).
 SimilarityTransform alignTrajectories(Alignment alignment, const std::vector<Pose3>& estimate,
                                       const std::vector<Pose3>& ground_truth);
 
