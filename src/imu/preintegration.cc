@@ -61,8 +61,15 @@ void PreintegratedImu::reset(const ImuBias& bias_hat) {
   J_p_ba_.setZero();
 }
 
-void PreintegratedImu::integrate(const Vec3& omega_b, const Vec3& acc_b, double dt) {
+void PreintegratedImu::integrate(const Vec3& omega_b, const Vec3& acc_b, double dt,
+                                 double extra_gyro_variance, double extra_accel_variance) {
   checkReading(omega_b, acc_b, dt);
+  if (!(extra_gyro_variance >= 0.0) || !(extra_accel_variance >= 0.0) ||
+      !std::isfinite(extra_gyro_variance) || !std::isfinite(extra_accel_variance)) {
+    throw InputError("PreintegratedImu::integrate", 0, "extra_variance",
+                     fmt::format("extra variances {} and {} must be finite and non-negative",
+                                 extra_gyro_variance, extra_accel_variance));
+  }
 
   const Vec3 w = omega_b - bias_hat_.gyro();
   const Vec3 a = acc_b - bias_hat_.acc();
@@ -131,7 +138,8 @@ void PreintegratedImu::integrate(const Vec3& omega_b, const Vec3& acc_b, double 
   {
     Mat9 S = applyA(Mat9(applyA(cov_).transpose()));
     // + B Sigma_eta B^T with Sigma_eta = diag(sg^2, sa^2) / dt (Knowl 3).
-    addRateNoise(S, params_.gyroDiscreteVariance(dt), params_.accelDiscreteVariance(dt));
+    addRateNoise(S, params_.gyroDiscreteVariance(dt) + extra_gyro_variance,
+                 params_.accelDiscreteVariance(dt) + extra_accel_variance);
     // Keep Sigma exactly symmetric against rounding.
     cov_ = symmetrised(S);
   }

@@ -152,6 +152,11 @@ std::vector<Param> table(RunConfig& c) {
        "recordings: the accelerometer bias random walk used is this times the stated one "
        "(1: as stated)", true);
 
+  real("imu", "gap_gyro_sigma", &e.gap_gyro_sigma, 0, 100, "rad/s",
+       "a reading held across an IMU gap: the standard deviation of its error over the gap "
+       "(the motion's change)");
+  real("imu", "gap_accel_sigma", &e.gap_accel_sigma, 0, 1000, "m/s^2",
+       "a reading held across an IMU gap: the standard deviation of its error over the gap");
   real("vision", "pixel_sigma", &e.pixel_sigma, 0, 100, "px",
        "standard deviation of a feature measurement", true);
   real("vision", "max_reprojection_error_px", &c.max_reprojection_error_px, 0, 1000, "px",

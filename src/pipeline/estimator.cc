@@ -50,14 +50,22 @@ Estimator::Estimator(const EstimatorParams& params, Timestamp t0_ns, const NavSt
 void Estimator::integrateUntil(Timestamp t_ns) {
   if (!last_imu_ || t_ns <= integrated_until_) return;
   // A reading held longer than kMaxHeldStepS is an IMU gap the reader bridged: it is
-  // integrated in equal steps of at most kHeldSubstepS, the same reading with the white
-  // noise of as many samples. The covariance then grows with the gap as the continuous-time
-  // noise does, and a keyframe interval inside a gap still has the samples its factor needs
-  // (one held step alone makes dp and dv fully correlated and Sigma_ij singular).
+  // integrated in equal steps of at most kHeldSubstepS (a keyframe interval inside a gap
+  // still has the samples its factor needs; one held step alone makes dp and dv fully
+  // correlated and Sigma_ij singular), each with the error of the held reading on top of
+  // the white noise: gap_*_sigma^2 times the number of steps, so that over the hold the
+  // velocity and rotation errors have about the standard deviations gap_*_sigma * dt of a
+  // reading off by gap_*_sigma throughout.
   const double dt = nsToSeconds(t_ns - integrated_until_);
-  const int steps = dt > kMaxHeldStepS ? static_cast<int>(std::ceil(dt / kHeldSubstepS)) : 1;
-  for (int k = 0; k < steps; ++k) {
-    pim_.integrate(last_imu_->omega_b, last_imu_->acc_b, dt / steps);
+  if (dt <= kMaxHeldStepS) {
+    pim_.integrate(last_imu_->omega_b, last_imu_->acc_b, dt);
+  } else {
+    const int steps = static_cast<int>(std::ceil(dt / kHeldSubstepS));
+    const double vg = params_.gap_gyro_sigma * params_.gap_gyro_sigma * steps;
+    const double va = params_.gap_accel_sigma * params_.gap_accel_sigma * steps;
+    for (int k = 0; k < steps; ++k) {
+      pim_.integrate(last_imu_->omega_b, last_imu_->acc_b, dt / steps, vg, va);
+    }
   }
   integrated_until_ = t_ns;
 }

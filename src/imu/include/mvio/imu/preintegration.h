@@ -39,7 +39,11 @@ class PreintegratedImu {
   /// Adds one reading held over `dt` seconds: updates the increments, the covariance
   /// (Knowl 3: Sigma <- A Sigma A^T + B Sigma_eta B^T) and the bias Jacobians (Knowl 4).
   /// Throws InputError for dt <= 0 or non-finite input; the state is then unchanged.
-  void integrate(const Vec3& omega_b, const Vec3& acc_b, double dt);
+  /// `extra_gyro_variance`, `extra_accel_variance` [(rad/s)^2, (m/s^2)^2]: white noise on
+  /// this step's rates on top of the densities' sigma^2 / dt, for a reading that was not
+  /// measured but held across a gap (its error is the motion's change over the gap).
+  void integrate(const Vec3& omega_b, const Vec3& acc_b, double dt,
+                 double extra_gyro_variance = 0.0, double extra_accel_variance = 0.0);
 
   /// Clears the increments and sets a new bias linearisation point.
   void reset(const ImuBias& bias_hat);

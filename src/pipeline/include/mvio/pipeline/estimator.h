@@ -34,6 +34,12 @@ struct EstimatorParams {
     triangulation.max_reprojection_error = 5.0 / focal_length;
   }
   ImuParams imu;
+  /// A reading held longer than one sample period (an IMU gap the reader bridged) is not a
+  /// measurement of the motion in the gap: its error is how much the motion changes. These
+  /// are that error's standard deviations over the whole hold [rad/s, m/s^2], added to the
+  /// held steps' noise so the interval's factor has the covariance the gap implies.
+  double gap_gyro_sigma = 0.5;
+  double gap_accel_sigma = 2.0;
   Pose3 T_b_c;                  ///< camera-IMU extrinsic (camera to body)
   double pixel_sigma = 1.0;     ///< [px]
   double focal_length = 450.0;  ///< [px], converts pixel noise to normalised units
