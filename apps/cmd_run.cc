@@ -294,7 +294,6 @@ void processFrames(VioPipeline& vio, const std::vector<ImuSample>& imu,
                    bool count_image_time = true) {
   const auto start = std::chrono::steady_clock::now();
   double image_s = 0.0;  // producing the images (reading files, or rendering)
-  int reinits = 0;
   ProgressBar bar("mvio run", nsToSeconds(times.back() - times.front()), "s");
   std::size_t k = 0;
   std::size_t i = 0;  // after the loop: the number of frames processed
@@ -315,10 +314,6 @@ void processFrames(VioPipeline& vio, const std::vector<ImuSample>& imu,
       std::fflush(stdout);  // e.g. "initialised" reaches a log at once
     }
     if (on_frame) on_frame(f);
-    if (vio.reinitializations() != reinits) {
-      reinits = vio.reinitializations();
-      rec->evaluated_from = rec->online.size();  // a new world frame starts here
-    }
     if (!f.initialized) continue;
     TrajectoryState s;
     s.t_ns = f.t_ns;
@@ -342,6 +337,9 @@ void processFrames(VioPipeline& vio, const std::vector<ImuSample>& imu,
   rec->data_duration_s = nsToSeconds(rec->processed_until_ns - rec->start_ns);
   for (const auto& e : vio.keyframes()) rec->smoothed.push_back(toState(e));
   rec->extra["reinitializations"] = vio.reinitializations();
+  // A re-initialisation continues in the same world frame: the run is one trajectory of
+  // this many segments, scored as a whole.
+  rec->extra["segments"] = vio.reinitializations() + 1;
   rec->extra["frames"] = frames;
   if (rec->interrupted) rec->extra["frames_in_sequence"] = times.size();
   rec->extra["frames_initialized"] = rec->online.size();
@@ -368,9 +366,9 @@ int printImageRunSummary(const RunRecord& rec, const RunSummary& s, eval::Alignm
       rec.smoothed.size(), reinits);
   if (s.online) {
     fmt::print(
-        "ATE RMSE ({}): every frame {:.3f} m ({:.2f}% of {:.1f} m), smoothed keyframes {:.3f} m\n",
+        "ATE RMSE ({}): every frame {:.3f} m ({}), smoothed keyframes {:.3f} m\n",
         eval::alignmentName(alignment), s.online->ate_m.rmse,
-        100.0 * s.online->ate_m.rmse / std::max(s.online->distance_m, 1e-9), s.online->distance_m,
+        percentOfDistance(s.online->ate_m.rmse, s.online->distance_m),
         s.smoothed ? s.smoothed->ate_m.rmse : NAN);
   }
   const auto& m = s.metrics;

@@ -37,6 +37,7 @@
 #include <mvio/pipeline/config.h>
 
 #include "commands.h"
+#include "run_output.h"
 
 namespace mvio::app {
 namespace {
@@ -296,12 +297,9 @@ Row evaluateSequence(const Sequence& s, eval::Alignment primary, std::string* sv
     } catch (const nlohmann::json::exception& e) {
       throw InputError(metrics_path, 0, "", e.what());
     }
-    Trajectory online = readTrajectoryAuto(s.dir + "/states.csv").states;
-    // As `mvio run` scores it: the states since the last re-initialisation, whose world frame
-    // one alignment can map.
-    const auto from = static_cast<std::size_t>(metrics.value("evaluated_from_state", 0));
-    online.erase(online.begin(),
-                 online.begin() + static_cast<std::ptrdiff_t>(std::min(from, online.size())));
+    // The whole run, as `mvio run` scores it (a re-initialisation continues in the same
+    // world frame).
+    const Trajectory online = readTrajectoryAuto(s.dir + "/states.csv").states;
     const Trajectory smoothed = readTrajectoryAuto(s.dir + "/states_smoothed.csv").states;
     const Trajectory gt = readTrajectoryAuto(s.dir + "/groundtruth.csv").states;
 
@@ -326,7 +324,9 @@ Row evaluateSequence(const Sequence& s, eval::Alignment primary, std::string* sv
     row.set("ate_smoothed_posyaw_m", sm.at(eval::Alignment::kPosYaw).ate_m.rmse);
     row.set("ate_smoothed_se3_m", sm.at(eval::Alignment::kSe3).ate_m.rmse);
     row.set("ate_ratio_every_frame_to_smoothed", ratio(om.ate_m.rmse, smm.ate_m.rmse));
-    row.set("drift_pct", ratio(100.0 * om.ate_m.rmse, om.distance_m));
+    row.set("drift_pct", om.distance_m >= kMinDistanceForPercentM
+                             ? ratio(100.0 * om.ate_m.rmse, om.distance_m)
+                             : std::nullopt);
     if (!rpe10.rpe.empty() && rpe10.rpe.front().count > 0) {
       row.set("rpe_10m_translation_pct", rpe10.rpe.front().translation_pct.mean);
     }

@@ -51,8 +51,7 @@ ReportData reportData(const RunRecord& run, const Trajectory& ground_truth,
   }
   add("alignment", std::string(eval::alignmentName(ev.alignment)));
   add("ATE RMSE (online)",
-      fmt::format("{:.4f} m over {:.1f} m ({:.2f}%)", ev.ate_m.rmse, ev.distance_m,
-                  100.0 * ev.ate_m.rmse / std::max(ev.distance_m, 1e-9)));
+      fmt::format("{:.4f} m ({})", ev.ate_m.rmse, percentOfDistance(ev.ate_m.rmse, ev.distance_m)));
   if (s.smoothed) add("ATE RMSE (smoothed)", fmt::format("{:.4f} m", s.smoothed->ate_m.rmse));
   add("rotation RMSE (online)", fmt::format("{:.3f} deg", ev.rotation_deg.rmse));
   for (const auto& r : ev.rpe) {
@@ -113,6 +112,11 @@ ReportData reportData(const RunRecord& run, const Trajectory& ground_truth,
 
 }  // namespace
 
+std::string percentOfDistance(double error_m, double distance_m) {
+  if (!(distance_m >= kMinDistanceForPercentM)) return fmt::format("over {:.2f} m", distance_m);
+  return fmt::format("{:.2f}% of {:.1f} m", 100.0 * error_m / distance_m, distance_m);
+}
+
 RunSummary finishRun(const RunRecord& run, eval::Alignment alignment, const std::string& out) {
   RunSummary s;
   std::vector<double> fe, be;
@@ -140,16 +144,14 @@ RunSummary finishRun(const RunRecord& run, eval::Alignment alignment, const std:
     writeFullStateCsv(out + "/states_smoothed.csv", run.smoothed);
     if (!run.config_yaml.empty()) writeFileAtomically(out + "/config.yaml", run.config_yaml);
   }
-  const Trajectory scored(run.online.begin() + static_cast<std::ptrdiff_t>(
-                                                   std::min(run.evaluated_from, run.online.size())),
-                          run.online.end());
+  // The whole run: a re-initialisation continues in the same world frame.
+  const Trajectory& scored = run.online;
   if (!ground_truth.empty() && scored.size() >= 2) {
     eval::EvalOptions o;
     o.alignment = alignment;
     try {
       s.online = eval::evaluate(scored, ground_truth, o);
       m.update(eval::toJson(*s.online));
-      if (run.evaluated_from > 0) m["evaluated_from_state"] = run.evaluated_from;
       s.nees = s.online->nees;
       if (run.smoothed.size() >= 2) {
         s.smoothed = eval::evaluate(run.smoothed, ground_truth, o);

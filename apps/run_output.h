@@ -26,9 +26,6 @@ struct RunRecord {
   std::string title;   ///< e.g. "mvio run: built-in simulated sequence"
   std::string source;  ///< dataset folder or "simulated"
   Trajectory online;   ///< estimate at each frame (or keyframe), when it was made
-  /// online[evaluated_from..] is scored: the states since the last re-initialisation (each
-  /// initialisation starts a world frame of its own, so one alignment cannot span two).
-  std::size_t evaluated_from = 0;
   Trajectory smoothed;      ///< final estimate of every keyframe
   Trajectory ground_truth;  ///< empty if there is none
   std::vector<FrameTiming> timing;
@@ -53,6 +50,12 @@ struct RunSummary {
   std::optional<eval::NeesResult> nees;  ///< of the online estimate
   nlohmann::json metrics;
 };
+
+/// Below this distance travelled [m] an error is not quoted as a percentage of it (a rig at
+/// rest moves centimetres, and 1 cm of error would read as tens of percent).
+inline constexpr double kMinDistanceForPercentM = 1.0;
+/// "0.39% of 42.9 m", or "over 0.03 m" below kMinDistanceForPercentM.
+std::string percentOfDistance(double error_m, double distance_m);
 
 /// Evaluates the run against its ground truth (if any) with `alignment`, and writes the
 /// files into `out_dir` when it is non-empty.

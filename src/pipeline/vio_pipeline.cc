@@ -81,9 +81,27 @@ bool VioPipeline::isKeyframe(const frontend::FrameResult& f,
   return *mid >= params_.keyframe_parallax_px;
 }
 
+void VioPipeline::continueWorldFrame(Timestamp t0_ns, std::vector<NavState>* states) const {
+  if (!last_good_ || states->empty()) return;
+  NavState from(last_good_->T_w_b, last_good_->v_w);
+  if (t0_ns > last_good_->t_ns) {
+    const PreintegratedImu pim = integrate(last_good_->t_ns, t0_ns, last_good_->bias);
+    if (pim.numSamples() > 0) from = pim.predict(from, last_good_->bias);
+  }
+  const auto yaw = [](const SO3& R) { return std::atan2(R.matrix()(1, 0), R.matrix()(0, 0)); };
+  const NavState& first = states->front();
+  const SO3 Rz = SO3::exp(Vec3(0.0, 0.0, yaw(from.rotation()) - yaw(first.rotation())));
+  const Vec3 p0 = first.position();
+  for (NavState& x : *states) {
+    x = NavState(Rz * x.rotation(), Rz * (x.position() - p0) + from.position(), Rz * x.velocity());
+  }
+}
+
 void VioPipeline::startEstimator(const std::vector<PendingKeyframe>& window,
-                                 const std::vector<NavState>& states,
+                                 const std::vector<NavState>& initial_states,
                                  const std::vector<ImuBias>& biases, FrameOutput* out) {
+  std::vector<NavState> states = initial_states;
+  continueWorldFrame(window[0].t_ns, &states);
   EstimatorParams ep = params_.estimator;
   ep.prior_rotation_sigma = params_.init_rotation_sigma;
   ep.prior_velocity_sigma = params_.init_velocity_sigma;
@@ -272,6 +290,13 @@ std::string VioPipeline::divergence(const KeyframeEstimate& e) {
 }
 
 void VioPipeline::reset(const std::string& why, FrameOutput* out) {
+  if (estimator_) {
+    for (std::size_t i = 0; i < estimator_->numKeyframes(); ++i) {
+      KeyframeEstimate e = estimator_->estimate(i);
+      if (last_good_ && e.t_ns > last_good_->t_ns) break;
+      earlier_keyframes_.push_back(std::move(e));
+    }
+  }
   estimator_.reset();
   window_.clear();
   prev_alignment_.reset();
@@ -417,9 +442,12 @@ FrameOutput VioPipeline::addFrame(Timestamp t_ns, const GrayImage& image) {
     out.initialized = false;
     return out;
   }
+  if (out.keyframe) last_good_ = last_estimate_;
   // Drop IMU samples no one needs any more (keep a static-initialisation window).
   if (imu_.size() > 4000) {
-    const Timestamp keep = std::min(last_estimate_.t_ns, t_ns) - secondsToNs(2.0);
+    const Timestamp keep =
+        std::min({last_estimate_.t_ns, last_good_ ? last_good_->t_ns : t_ns, t_ns}) -
+        secondsToNs(2.0);
     const auto it =
         std::find_if(imu_.begin(), imu_.end(), [&](const ImuSample& s) { return s.t_ns >= keep; });
     if (it != imu_.begin() && it != imu_.end()) imu_.erase(imu_.begin(), std::prev(it));
@@ -428,7 +456,7 @@ FrameOutput VioPipeline::addFrame(Timestamp t_ns, const GrayImage& image) {
 }
 
 std::vector<KeyframeEstimate> VioPipeline::keyframes() const {
-  std::vector<KeyframeEstimate> out;
+  std::vector<KeyframeEstimate> out = earlier_keyframes_;
   if (!estimator_) return out;
   for (std::size_t i = 0; i < estimator_->numKeyframes(); ++i)
     out.push_back(estimator_->estimate(i));

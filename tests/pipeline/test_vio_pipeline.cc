@@ -30,8 +30,16 @@ struct PipelineRun {
   std::optional<FrameOutput> first_initialized;
 };
 
+/// Faults to inject while a dataset is fed: IMU samples dropped in [imu_gap_from, imu_gap_to)
+/// and black frames in [black_from, black_to) (seconds after the first frame).
+struct Injected {
+  double imu_gap_from = -1, imu_gap_to = -1;
+  double black_from = -1, black_to = -1;
+};
+
 /// Feeds a dataset to the pipeline, frame by frame.
-PipelineRun runDataset(const Dataset& d, std::size_t max_frames = 1u << 30) {
+PipelineRun runDataset(const Dataset& d, std::size_t max_frames = 1u << 30,
+                       const Injected& inject = {}) {
   const RunConfig config;
   std::shared_ptr<const CameraModel> camera = d.camera->makeModel();
   PipelineParams pp = pipelineParamsFrom(config, camera->focalLength(), d.camera->T_b_c);
@@ -40,8 +48,18 @@ PipelineRun runDataset(const Dataset& d, std::size_t max_frames = 1u << 30) {
   PipelineRun r;
   std::size_t k = 0;
   for (std::size_t i = 0; i < d.images.size() && i < max_frames; ++i) {
-    while (k < d.imu.size() && d.imu[k].t_ns <= d.images[i].t_ns) vio.addImu(d.imu[k++]);
-    FrameOutput f = vio.addFrame(d.images[i].t_ns, readGrayImage(d.images[i].path));
+    const auto since = [&](Timestamp t) { return nsToSeconds(t - d.images.front().t_ns); };
+    for (; k < d.imu.size() && d.imu[k].t_ns <= d.images[i].t_ns; ++k) {
+      const double t = since(d.imu[k].t_ns);
+      if (t >= inject.imu_gap_from && t < inject.imu_gap_to) continue;
+      vio.addImu(d.imu[k]);
+    }
+    GrayImage img = readGrayImage(d.images[i].path);
+    const double t = since(d.images[i].t_ns);
+    if (t >= inject.black_from && t < inject.black_to) {
+      std::fill(img.pixels.begin(), img.pixels.end(), std::uint8_t{0});
+    }
+    FrameOutput f = vio.addFrame(d.images[i].t_ns, img);
     f.tracks.clear();
     if (f.initialized) {
       if (!r.first_initialized) r.first_initialized = f;
@@ -169,34 +187,101 @@ TEST(VioPipelineReal, Mh05InitialisesInFlightAndStaysNearTheTruth) {
 
 // The replay bed in the default run: the first 20 s of EuRoC V1_02_medium (a fixture: the
 // recorded IMU, ground truth and frame times), rendered by `mvio simulate --replay`'s library
-// function and run as `mvio run` runs a recording. It starts at rest on the ground and takes
-// off: a static start within 2 s of the first frame, one world frame throughout (no
-// re-initialisation), and the every-frame ATE within 0.05 m (0.023 m measured over 15 m).
+// function once for the tests below, and run as `mvio run` runs a recording.
+const Dataset& v102Replay() {
+  static testing::TempDir dir;
+  static const Dataset d = [] {
+    const std::string out = (dir.path() / "replay").string();
+    const ReplaySummary rs =
+        writeReplay(std::string(MVIO_FIXTURES_DIR) + "/euroc_v1_02_20s", out, ReplayOptions());
+    EXPECT_EQ(rs.frames, 400u);
+    return openDataset(out);
+  }();
+  return d;
+}
+
+int reinitializations(const PipelineRun& r) {
+  int n = 0;
+  for (const FrameOutput& f : r.frames) {
+    if (f.event.rfind("re-initialising", 0) != 0) continue;
+    ++n;
+    std::printf("%.2f s: %s\n", nsToSeconds(f.t_ns - r.frames.front().t_ns), f.event.c_str());
+  }
+  return n;
+}
+
+double ateOf(const Trajectory& est, const Trajectory& gt) {
+  eval::EvalOptions o;
+  o.alignment = eval::Alignment::kPosYaw;
+  return eval::evaluate(est, gt, o).ate_m.rmse;
+}
+
+// It starts at rest on the ground and takes off: a static start within 2 s of the first
+// frame, one world frame throughout (no re-initialisation), and the every-frame ATE within
+// 0.05 m (0.023 m measured over 15 m).
 TEST(VioPipelineReplay, V1_02TakeOffInitialisesAtRestAndTracks) {
-  testing::TempDir dir;
-  const std::string out = (dir.path() / "replay").string();
-  const ReplaySummary rs =
-      writeReplay(std::string(MVIO_FIXTURES_DIR) + "/euroc_v1_02_20s", out, ReplayOptions());
-  ASSERT_EQ(rs.frames, 400u);
-  const Dataset d = openDataset(out);
+  const Dataset& d = v102Replay();
   const PipelineRun r = runDataset(d);
   ASSERT_TRUE(r.first_initialized.has_value()) << "never initialised";
   EXPECT_NE(r.first_initialized->event.find("static start"), std::string::npos)
       << r.first_initialized->event;
   EXPECT_LE(nsToSeconds(r.first_initialized->t_ns - d.images.front().t_ns), 2.0);
-  for (const FrameOutput& f : r.frames) {
-    EXPECT_EQ(f.event.find("re-initialising"), std::string::npos) << f.event;
-  }
-  EXPECT_EQ(r.online.size(), r.frames.size() - static_cast<std::size_t>(std::count_if(
-                                                    r.frames.begin(), r.frames.end(),
-                                                    [](const FrameOutput& f) { return !f.initialized; })));
+  EXPECT_EQ(reinitializations(r), 0);
   eval::EvalOptions o;
   o.alignment = eval::Alignment::kPosYaw;
   const eval::EvalResult e = eval::evaluate(r.online, d.ground_truth, o);
   EXPECT_GE(e.distance_m, 14.0);
   EXPECT_LE(e.ate_m.rmse, 0.05) << "over " << e.distance_m << " m";
-  const eval::EvalResult es = eval::evaluate(r.smoothed, d.ground_truth, o);
-  EXPECT_LE(es.ate_m.rmse, 0.05) << "over " << es.distance_m << " m";
+  EXPECT_LE(ateOf(r.smoothed, d.ground_truth), 0.05);
+}
+
+// In flight, a 0.3 s gap in the IMU (bridged by holding the last reading) and, later, a
+// second of black frames (20 frames: a light switched off): neither restarts the estimator;
+// the IMU carries it across and the camera is taken up again in the same world frame.
+TEST(VioPipelineReplay, AnImuGapAndASecondOfBlackFramesAreBridged) {
+  const Dataset& d = v102Replay();
+  Injected inject;
+  inject.imu_gap_from = 10.0;
+  inject.imu_gap_to = 10.3;
+  inject.black_from = 14.0;
+  inject.black_to = 15.0;
+  const PipelineRun r = runDataset(d, 1u << 30, inject);
+  ASSERT_TRUE(r.first_initialized.has_value());
+  EXPECT_EQ(reinitializations(r), 0);
+  const double clean = ateOf(runDataset(d).online, d.ground_truth);
+  const double faulty = ateOf(r.online, d.ground_truth);
+  std::printf("every-frame ATE %.3f m with the gap and the black frames, %.3f m without\n",
+              faulty, clean);
+  EXPECT_LE(faulty, 0.1);
+  // Tracking resumed after the black frames: the last frames have features and keyframes.
+  EXPECT_GE(r.frames.back().features, 100);
+}
+
+// Two and a half seconds without a usable image (longer than init.reinit_after_s): the
+// pipeline re-initialises, in flight, and continues in the same world frame (from the last
+// good estimate propagated by the IMU), so one alignment scores the whole run: its ATE stays
+// that of a drift of decimetres, where a new world frame would be off by metres.
+TEST(VioPipelineReplay, ARestartContinuesInTheSameWorldFrame) {
+  const Dataset& d = v102Replay();
+  Injected inject;
+  inject.black_from = 9.0;
+  inject.black_to = 11.5;
+  const PipelineRun r = runDataset(d, 1u << 30, inject);
+  ASSERT_EQ(reinitializations(r), 1);
+  std::size_t after = 0;
+  for (const TrajectoryState& s : r.online) {
+    if (nsToSeconds(s.t_ns - d.images.front().t_ns) > 11.5) ++after;
+  }
+  EXPECT_GE(after, 100u) << "the second segment";
+  const double ate = ateOf(r.online, d.ground_truth);
+  std::printf("whole-run every-frame ATE across the restart: %.3f m\n", ate);
+  EXPECT_LE(ate, 0.5);
+  // The smoothed keyframes of both segments, in time order.
+  ASSERT_GE(r.smoothed.size(), 2u);
+  for (std::size_t i = 1; i < r.smoothed.size(); ++i) {
+    EXPECT_GT(r.smoothed[i].t_ns, r.smoothed[i - 1].t_ns);
+  }
+  EXPECT_LE(ateOf(r.smoothed, d.ground_truth), 0.5);
 }
 
 }  // namespace

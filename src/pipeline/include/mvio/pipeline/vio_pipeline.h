@@ -4,6 +4,9 @@
 /// estimator (one iSAM2 update per keyframe) and, for every frame, the state propagated by
 /// the IMU from the latest keyframe estimate. Tracking loss: the front-end re-detects; if
 /// the camera gives nothing for `reinit_after_s`, the pipeline re-initialises and says so.
+/// A re-initialisation continues in the same world frame: the new start's roll and pitch
+/// (from gravity), velocity and biases are its own, its yaw and position those of the last
+/// good keyframe estimate propagated by the IMU to it, so the run stays one trajectory.
 /// Synchronous: feed IMU samples up to a frame's time, then the frame.
 #include <deque>
 #include <memory>
@@ -102,7 +105,9 @@ class VioPipeline {
   FrameOutput addFrame(Timestamp t_ns, const GrayImage& image);
 
   bool initialized() const { return estimator_ != nullptr; }
-  /// The final (smoothed) estimate of every keyframe since the last (re-)initialisation.
+  /// The final (smoothed) estimate of every keyframe of the run, in one world frame: those
+  /// of earlier segments (before a re-initialisation; up to the last good one) as they were
+  /// when the segment ended, then the current estimator's.
   std::vector<KeyframeEstimate> keyframes() const;
   int reinitializations() const { return reinitializations_; }
 
@@ -156,6 +161,14 @@ class VioPipeline {
   std::optional<PrevAlignment> prev_alignment_;
   int reinitializations_ = 0;
   int vision_rejected_keyframes_ = 0;  ///< consecutive keyframes over the outlier fraction
+  /// The last keyframe estimate that passed the guards: a re-initialisation continues from
+  /// it (propagated by the IMU) in the same world frame.
+  std::optional<KeyframeEstimate> last_good_;
+  std::vector<KeyframeEstimate> earlier_keyframes_;  ///< of the segments before a reset
+  /// A re-initialisation's window states moved into the world frame of the run so far: the
+  /// yaw about gravity and the translation that take its first state onto the last good
+  /// estimate propagated by the IMU to that time.
+  void continueWorldFrame(Timestamp t0_ns, std::vector<NavState>* states) const;
 };
 
 }  // namespace mvio
