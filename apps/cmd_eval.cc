@@ -24,6 +24,7 @@ struct EvalCliOptions {
   std::string est_path;
   std::string gt_path;
   std::string align = "posyaw";
+  std::string nees_frame = "first";
   std::string segments = "auto";
   std::string json_path;
   double max_gap_s = 0.1;
@@ -57,6 +58,7 @@ std::vector<double> parseSegments(const std::string& s) {
 int runEval(const EvalCliOptions& o) {
   eval::EvalOptions opts;
   opts.alignment = *eval::parseAlignment(o.align);  // checked by CLI11
+  opts.nees_frame = *eval::parseNeesFrame(o.nees_frame);  // checked by CLI11
   opts.max_gap_s = o.max_gap_s;
   opts.segment_lengths_m = parseSegments(o.segments);
   const DetectedTrajectory est = readTrajectoryAuto(o.est_path);
@@ -97,6 +99,12 @@ void addEvalCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--align", o->align,
                   "alignment: se3, sim3, posyaw (translation + yaw, for VIO) or none")
       ->check(CLI::IsMember({"se3", "sim3", "posyaw", "none"}))
+      ->capture_default_str();
+  cmd->add_option("--nees-frame", o->nees_frame,
+                  "where the pose NEES compares the estimate with the ground truth: first (the "
+                  "estimate anchored on the truth at its first pose, by yaw and translation: the "
+                  "covariance of a VIO grows from its first state) or aligned (after --align)")
+      ->check(CLI::IsMember({"first", "aligned"}))
       ->capture_default_str();
   cmd->add_option("--segments", o->segments,
                   "RPE segment lengths [m]: a list (1,2,5,10), paper (10,40,90,160,250,360), "

@@ -105,10 +105,12 @@ const std::vector<Column>& columns() {
        Worst::kMax},
       {"realtime_factor", "real-time factor",
        "seconds of data per second of processing (worst: the smallest)", 1, Worst::kMin},
-      {"keyframe_nees", "keyframe NEES ({})",
-       "mean 6-D pose NEES of the smoothed keyframes against their covariance (6 when "
-       "consistent)",
+      {"keyframe_nees", "keyframe NEES",
+       "mean 6-D pose NEES of the smoothed keyframes against their covariance, the estimate "
+       "anchored on the truth at its first pose (6 when consistent)",
        2, Worst::kMax},
+      {"keyframe_nees_position", "keyframe position NEES",
+       "the same for the position block alone (3 when consistent)", 2, Worst::kMax},
   };
   return c;
 }
@@ -307,6 +309,7 @@ Row evaluateSequence(const Sequence& s, eval::Alignment primary, std::string* sv
     for (const eval::Alignment a : {eval::Alignment::kPosYaw, eval::Alignment::kSe3}) {
       eval::EvalOptions eo;
       eo.alignment = a;
+      eo.nees_frame = eval::NeesFrame::kFirstPose;  // as mvio run takes it
       on.emplace(a, eval::evaluate(online, gt, eo));
       sm.emplace(a, eval::evaluate(smoothed, gt, eo));
     }
@@ -336,7 +339,10 @@ Row evaluateSequence(const Sequence& s, eval::Alignment primary, std::string* sv
     row.set("frontend_ms_median", numberOf(metrics, "frontend_ms_median"));
     row.set("backend_ms_median", numberOf(metrics, "backend_ms_median"));
     row.set("realtime_factor", numberOf(metrics, "realtime_factor"));
-    if (smm.nees && smm.nees->count > 0) row.set("keyframe_nees", smm.nees->mean);
+    if (smm.nees && smm.nees->count > 0) {
+      row.set("keyframe_nees", smm.nees->mean);
+      row.set("keyframe_nees_position", smm.nees->position_mean);
+    }
 
     // Top view: the ground truth and the every-frame estimate mapped onto it.
     PlotSeries truth{"ground truth", {}, {}, false, 0};

@@ -149,6 +149,10 @@ RunSummary finishRun(const RunRecord& run, eval::Alignment alignment, const std:
   if (!ground_truth.empty() && scored.size() >= 2) {
     eval::EvalOptions o;
     o.alignment = alignment;
+    // The covariances grow from the first state's prior: the NEES is taken with the estimate
+    // anchored on the truth at its first pose (a simulation anchored in the truth's frame
+    // takes it without any alignment, below).
+    o.nees_frame = eval::NeesFrame::kFirstPose;
     try {
       s.online = eval::evaluate(scored, ground_truth, o);
       m.update(eval::toJson(*s.online));

@@ -92,6 +92,16 @@ Pose3 SimilarityTransform::applyInverse(const Pose3& T) const {
                R.transpose() * (T.translation() - t) / scale);
 }
 
+const char* neesFrameName(NeesFrame f) {
+  return f == NeesFrame::kAligned ? "aligned" : "first";
+}
+
+std::optional<NeesFrame> parseNeesFrame(const std::string& s) {
+  if (s == "aligned") return NeesFrame::kAligned;
+  if (s == "first") return NeesFrame::kFirstPose;
+  return std::nullopt;
+}
+
 double SimilarityTransform::yawDeg() const { return yawOf(R) * kRadToDeg; }
 
 Pose3 interpolatePose(const TrajectoryState& a, const TrajectoryState& b, Timestamp t) {
@@ -347,6 +357,13 @@ EvalResult evaluate(const Trajectory& estimate, const Trajectory& ground_truth,
 
   // Pose NEES, with the ground truth in the estimate's frame.
   NeesResult nees;
+  nees.frame = o.nees_frame;
+  SimilarityTransform to_gt = r.transform;
+  if (o.nees_frame == NeesFrame::kFirstPose) {
+    to_gt = SimilarityTransform();
+    to_gt.R = rotZ(yawOf(gt.front().rotation().matrix() * est.front().rotation().matrix().transpose()));
+    to_gt.t = gt.front().translation() - to_gt.R * est.front().translation();
+  }
   std::vector<double> values;
   for (std::size_t k = 0; k < n; ++k) {
     const std::optional<Mat6>& P = estimate[assoc.estimate_index[k]].pose_covariance;
@@ -356,9 +373,12 @@ EvalResult evaluate(const Trajectory& estimate, const Trajectory& ground_truth,
       ++nees.skipped;
       continue;
     }
-    const Vec6 e = est[k].local(r.transform.applyInverse(gt[k]));
+    const Vec6 e = est[k].local(to_gt.applyInverse(gt[k]));
     const double v = e.dot(llt.solve(e));
     values.push_back(v);
+    const Mat3 Prr = P->topLeftCorner<3, 3>(), Ppp = P->bottomRightCorner<3, 3>();
+    nees.rotation_mean += e.head<3>().dot(Prr.llt().solve(e.head<3>()));
+    nees.position_mean += e.tail<3>().dot(Ppp.llt().solve(e.tail<3>()));
     r.per_pose[k].nees = v;
   }
   if (!values.empty() || nees.skipped > 0) {
@@ -372,6 +392,8 @@ EvalResult evaluate(const Trajectory& estimate, const Trajectory& ground_truth,
     }
     if (!values.empty()) {
       nees.mean /= static_cast<double>(values.size());
+      nees.rotation_mean /= static_cast<double>(values.size());
+      nees.position_mean /= static_cast<double>(values.size());
       nees.fraction_within_95 = static_cast<double>(within) / static_cast<double>(values.size());
     }
     r.nees = nees;
@@ -425,10 +447,13 @@ nlohmann::json toJson(const EvalResult& r) {
       r.yaw_drift_deg_per_m ? nlohmann::json(*r.yaw_drift_deg_per_m) : nlohmann::json(nullptr);
   j["final_yaw_error_deg"] = r.final_yaw_error_deg;
   if (r.nees) {
-    j["nees"] = {{"count", r.nees->count},
+    j["nees"] = {{"frame", neesFrameName(r.nees->frame)},
+                 {"count", r.nees->count},
                  {"skipped", r.nees->skipped},
                  {"dof", 6},
                  {"mean", r.nees->mean},
+                 {"rotation_mean", r.nees->rotation_mean},
+                 {"position_mean", r.nees->position_mean},
                  {"fraction_within_95", r.nees->fraction_within_95},
                  {"bounds_95", {r.nees->lower_95, r.nees->upper_95}}};
   }
@@ -479,13 +504,15 @@ std::string formatTable(const EvalResult& r) {
                    r.final_yaw_error_deg);
   if (r.nees) {
     s += fmt::format(
-        "pose NEES (6-D, {} poses{}): mean {:.3f} (expected 6), {:.1f}% within the 95% bounds "
-        "[{:.2f}, {:.2f}]\n",
+        "pose NEES (6-D, {} poses{}, {}): mean {:.3f} (expected 6), {:.1f}% within the 95% bounds "
+        "[{:.2f}, {:.2f}]; rotation alone {:.3f}, position alone {:.3f} (expected 3)\n",
         r.nees->count,
         r.nees->skipped
             ? fmt::format(", {} with a covariance that is not positive definite", r.nees->skipped)
             : "",
-        r.nees->mean, 100.0 * r.nees->fraction_within_95, r.nees->lower_95, r.nees->upper_95);
+        r.nees->frame == NeesFrame::kFirstPose ? "anchored at the first pose" : "after the alignment",
+        r.nees->mean, 100.0 * r.nees->fraction_within_95, r.nees->lower_95, r.nees->upper_95,
+        r.nees->rotation_mean, r.nees->position_mean);
   } else {
     s += "pose NEES: the estimate has no covariances\n";
   }

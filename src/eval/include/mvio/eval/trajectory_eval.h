@@ -32,8 +32,23 @@ std::optional<Alignment> parseAlignment(std::string_view name);
 const std::vector<double>& paperSegmentLengths();
 const std::vector<double>& shortSegmentLengths();
 
+/// The frame in which the pose NEES compares the estimate with the ground truth.
+enum class NeesFrame {
+  /// After the alignment of the ATE. An alignment fitted to the whole run spreads the error
+  /// over it, also onto the first poses, whose covariance a VIO's prior on its first state
+  /// makes nearly zero: their NEES then reads in the hundreds whatever the estimator.
+  kAligned,
+  /// Anchored at the first matched pose: the yaw about z and the translation that take the
+  /// first estimated pose onto the first ground-truth pose (the 4 directions a VIO cannot
+  /// observe, fixed where its prior fixes them); roll and pitch are left as errors.
+  kFirstPose,
+};
+const char* neesFrameName(NeesFrame f);
+std::optional<NeesFrame> parseNeesFrame(const std::string& s);  ///< "aligned" or "first"
+
 struct EvalOptions {
   Alignment alignment = Alignment::kPosYaw;
+  NeesFrame nees_frame = NeesFrame::kAligned;
   /// An estimate is matched only when the ground-truth samples around it are at most this far
   /// apart [s] (an estimate at a ground-truth time is always matched).
   double max_gap_s = 0.1;
@@ -108,9 +123,14 @@ struct RpeResult {
 /// 6-D pose NEES e^T P^-1 e, e = local(T_est, T_gt) = [Log(R_est^T R_gt), R_est^T (p_gt -
 /// p_est)] with the ground truth mapped into the estimate's frame.
 struct NeesResult {
+  NeesFrame frame = NeesFrame::kAligned;
   std::size_t count = 0;    ///< poses with a (positive definite) covariance
   std::size_t skipped = 0;  ///< poses whose covariance is not positive definite
   double mean = 0.0;
+  /// The 3-D NEES of the rotation and of the position blocks alone (3 when consistent): a
+  /// constant offset between the ground truth's body frame and the IMU's (a degree is common
+  /// in motion-capture ground truth) weighs on the rotation only.
+  double rotation_mean = 0.0, position_mean = 0.0;
   double fraction_within_95 = 0.0;        ///< of the poses with lower_95 <= NEES <= upper_95
   double lower_95 = 0.0, upper_95 = 0.0;  ///< two-sided 95% bounds of chi-square(6)
 };
