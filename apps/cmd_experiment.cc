@@ -278,6 +278,7 @@ int runFaultExperiment(const FaultOptions& o) {
                    {"keyframes", r.rest_keyframes},
                    {"median_features", r.rest_median_features},
                    {"drift_m", r.rest_drift_m},
+                   {"drift_smoothed_m", r.rest_drift_smoothed_m},
                    {"max_speed_mps", r.rest_max_speed}};
     }
     j["cases"].push_back(e);

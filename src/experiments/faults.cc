@@ -179,6 +179,7 @@ std::vector<FaultCase> standardFaultCases(double T) {
                },
                5.0, 0, "diverged", false, 0.5 * T});
   c.push_back(staticStartCase(30.0, 15.0));
+  c.push_back(stopAndGoCase(10.0, 10.0, 8.0));
   c.push_back(pureRotationCase(sim::PureRotationParams(), 25.0));
   return c;
 }
@@ -206,6 +207,29 @@ FaultCase staticStartCase(double rest_s, double moving_s) {
   c.max_ate_m = 0.15;
   c.max_rest_drift_m = 0.05;
   c.max_rest_speed = 0.1;
+  return c;
+}
+
+FaultCase stopAndGoCase(double stop_at_s, double rest_s, double moving_s) {
+  constexpr double kStop = 2.0;  // slowing down, and later speeding up again [s]
+  FaultCase c;
+  c.name = fmt::format("stop_and_go_{:g}s", rest_s);
+  c.description = fmt::format(
+      "at {:g} s the body slows to rest over {:g} s, stays at rest for {:g} s, then moves on "
+      "along the circle ({:g} s in all)",
+      stop_at_s, kStop, rest_s, stop_at_s + 2.0 * kStop + rest_s + moving_s);
+  c.expected =
+      "no re-initialisation and no divergence alarm; zero-velocity updates hold the position "
+      "within 1 cm at rest; the motion starts again without a jump";
+  c.trajectory = sim::stopAndGoTrajectory(sim::CircleParams(), stop_at_s, kStop, rest_s);
+  c.duration_s = stop_at_s + 2.0 * kStop + rest_s + moving_s;
+  c.rest_from_s = stop_at_s + kStop;
+  c.rest_to_s = stop_at_s + kStop + rest_s;
+  c.max_reinitializations = 0;
+  c.max_ate_m = 0.3;
+  c.max_rest_drift_smoothed_m = 0.01;
+  c.max_rest_drift_m = 0.1;
+  c.max_rest_speed = 0.05;
   return c;
 }
 
@@ -340,6 +364,16 @@ FaultOutcome runFaultCase(const FaultRunParams& params, const FaultCase& fault) 
     out.crash_message = e.what();
   }
   out.reinitializations = vio.reinitializations();
+  if (!out.crashed) {
+    std::optional<Vec3> first;
+    for (const KeyframeEstimate& e : vio.keyframes()) {
+      const double t_s = nsToSeconds(e.t_ns);
+      if (t_s < fault.rest_from_s || t_s >= fault.rest_to_s) continue;
+      if (!first) first = e.T_w_b.translation();
+      out.rest_drift_smoothed_m =
+          std::max(out.rest_drift_smoothed_m, (e.T_w_b.translation() - *first).norm());
+    }
+  }
   if (!rest.empty()) {
     std::vector<int> features;
     for (const RestFrame& r : rest) {
@@ -425,6 +459,11 @@ void judgeFaultOutcome(const FaultCase& fault, FaultOutcome* o) {
     if (o->rest_drift_m > fault.max_rest_drift_m) {
       why.push_back(fmt::format("the position moved {:.3f} m while at rest, above {:.3f} m",
                                 o->rest_drift_m, fault.max_rest_drift_m));
+    }
+    if (o->rest_drift_smoothed_m > fault.max_rest_drift_smoothed_m) {
+      why.push_back(fmt::format(
+          "the smoothed keyframes moved {:.3f} m while at rest, above {:.3f} m",
+          o->rest_drift_smoothed_m, fault.max_rest_drift_smoothed_m));
     }
     if (o->rest_max_speed > fault.max_rest_speed) {
       why.push_back(fmt::format("estimated speed {:.3f} m/s while at rest, above {:.3f} m/s",

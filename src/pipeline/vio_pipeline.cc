@@ -432,8 +432,16 @@ FrameOutput VioPipeline::addFrame(Timestamp t_ns, const GrayImage& image) {
         pim.numSamples() > 0
             ? pim.predict(NavState(last_estimate_.T_w_b, last_estimate_.v_w), last_estimate_.bias)
             : NavState(last_estimate_.T_w_b, last_estimate_.v_w);
-    out.T_w_b = x.pose();
-    out.v_w = x.velocity();
+    if (zero_velocity_ && x.velocity().norm() <= params_.zero_velocity_max_speed && atRest(f)) {
+      // Still at rest since a keyframe at rest: the body is where that keyframe is. The IMU
+      // prediction would integrate the accelerometer bias's error instead (centimetres in a
+      // keyframe interval).
+      out.T_w_b = last_estimate_.T_w_b;
+      out.v_w = Vec3::Zero();
+    } else {
+      out.T_w_b = x.pose();
+      out.v_w = x.velocity();
+    }
     out.bias = last_estimate_.bias;
   }
   if (!out.T_w_b.translation().allFinite() || !out.v_w.allFinite() ||

@@ -102,6 +102,15 @@ std::shared_ptr<const Trajectory> staticStartTrajectory(const CircleParams& circ
                                                 std::move(pace));
 }
 
+std::shared_ptr<const Trajectory> stopAndGoTrajectory(const CircleParams& circle,
+                                                      double stop_at_s, double stop_s,
+                                                      double rest_s) {
+  SmoothSteps pace(1.0);
+  pace.step(stop_at_s, stop_s, 0.0).step(stop_at_s + stop_s + rest_s, stop_s, 1.0);
+  return std::make_shared<TimeWarpedTrajectory>(std::make_shared<CircleTrajectory>(circle),
+                                                std::move(pace));
+}
+
 std::shared_ptr<const Trajectory> pureRotationTrajectory(const CircleParams& circle,
                                                          const PureRotationParams& r) {
   SmoothSteps pace(1.0);

@@ -44,8 +44,8 @@ FaultCase composed(const std::vector<std::string>& names) {
 void printRest(const FaultOutcome& r) {
   std::cout << r.name << ": " << r.initialization << "\nATE " << (r.ate_m ? *r.ate_m : -1.0)
             << " m; at rest: " << r.rest_frames << " frames, " << r.rest_keyframes
-            << " keyframes, moved " << r.rest_drift_m << " m, speed at most " << r.rest_max_speed
-            << " m/s\n";
+            << " keyframes, moved " << r.rest_drift_m << " m (smoothed keyframes "
+            << r.rest_drift_smoothed_m << " m), speed at most " << r.rest_max_speed << " m/s\n";
 }
 
 void expectAsRequired(const FaultOutcome& r) {
@@ -160,6 +160,26 @@ TEST(Faults, PureRotationIsTrackedThroughWithoutDriftOrAlarm) {
   EXPECT_EQ(r.reinitializations, 0);
   EXPECT_EQ(r.rest_frames, 80);  // every frame of the 4 s turn estimated
   EXPECT_LE(r.rest_drift_m, c.max_rest_drift_m);
+}
+
+// Stop and go (`stop_and_go_10s` of the experiment, with 6 s of motion before the stop
+// instead of 10): in flight the body slows to rest, stays at rest for 10 s, and moves on. No
+// re-initialisation; the smoothed keyframes at rest stay within 1 cm of each other (5.5 mm
+// measured) and the speed handed out at rest below 5 cm/s; the motion resumes without a
+// jump (the whole run's ATE). The online positions at rest also carry the smoother's
+// corrections of the motion before (measured 0.106 m here, 0.034 m after 10 s of motion).
+TEST(Faults, StopAndGoHoldsStillAtRestAndMovesOnWithoutARestart) {
+  FaultCase c = stopAndGoCase(6.0, 10.0, 5.0);
+  c.max_rest_drift_m = 0.15;
+  const FaultOutcome r = runFaultCase(defaultFaultRunParams(kDuration), c);
+  printRest(r);
+  expectAsRequired(r);
+  EXPECT_EQ(r.reinitializations, 0);
+  EXPECT_GE(r.rest_frames, 195);  // every frame of the 10 s at rest estimated
+  EXPECT_LE(r.rest_drift_smoothed_m, 0.01);
+  EXPECT_LE(r.rest_max_speed, 0.05);
+  ASSERT_TRUE(r.ate_m.has_value());
+  EXPECT_LE(*r.ate_m, c.max_ate_m);
 }
 
 }  // namespace

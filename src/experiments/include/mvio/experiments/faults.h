@@ -60,6 +60,10 @@ struct FaultCase {
   double rest_from_s = 0.0;
   double rest_to_s = 0.0;
   double max_rest_drift_m = 1e9;  ///< [m]
+  /// ... and the final (smoothed) estimates of the keyframes in it at most this far from the
+  /// first of them [m]: the estimate of the rest itself, where the online positions also
+  /// carry the smoother's corrections of what came before.
+  double max_rest_drift_smoothed_m = 1e9;
   double max_rest_speed = 1e9;    ///< [m/s]
   /// At most this many seconds of data before the first initialisation (< 0: no bound).
   double max_initialized_after_s = -1.0;
@@ -87,6 +91,7 @@ struct FaultOutcome {
   int rest_frames = 0;
   int rest_keyframes = 0;
   double rest_drift_m = 0.0;
+  double rest_drift_smoothed_m = 0.0;  ///< the same for the smoothed keyframes [m]
   double rest_max_speed = 0.0;
   int rest_median_features = 0;
   std::optional<double> ate_m;  ///< SE(3)-aligned, frames after the last re-initialisation
@@ -116,6 +121,13 @@ std::vector<FaultCase> standardFaultCases(double duration_s);
 /// thresholds measured for rest_s = 30, moving_s = 15 and for the short variant of the tests)
 /// is in docs/robustness.md.
 FaultCase staticStartCase(double rest_s, double moving_s);
+
+/// Stop and go: the circle, then the body slows to rest over 2 s at `stop_at_s`, stays
+/// exactly at rest for `rest_s` (a landing, a rig put down), and moves on for `moving_s`
+/// after speeding up again over 2 s. Expected: no re-initialisation, the zero-velocity
+/// updates hold the position within 1 cm while at rest, and the motion starts again without
+/// a jump.
+FaultCase stopAndGoCase(double stop_at_s, double rest_s, double moving_s);
 
 /// Pure rotation: the circle, then the body comes to rest and turns in place (a yaw swing,
 /// sim::PureRotationParams), then moves on; `duration_s` in all.

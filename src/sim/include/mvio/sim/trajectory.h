@@ -121,6 +121,13 @@ class TurnedTrajectory final : public Trajectory {
 std::shared_ptr<const Trajectory> staticStartTrajectory(const CircleParams& circle, double rest_s,
                                                         double departure_s = 3.0);
 
+/// Stop and go: the circle as usual until `stop_at_s`, then the body slows to rest over
+/// `stop_s`, stays exactly at rest for `rest_s` (a landing, a hand-held rig put down) and
+/// speeds up again over `stop_s` to go on along the circle.
+std::shared_ptr<const Trajectory> stopAndGoTrajectory(const CircleParams& circle,
+                                                      double stop_at_s, double stop_s,
+                                                      double rest_s);
+
 /// Pure rotation in the middle of a run: the circle as usual until `stop_at_s`, then the
 /// body slows to rest over `stop_s`, turns in place about its z axis (a yaw swing of
 /// +amplitude, then to -amplitude, then back to 0, each leg a smoothstep), and speeds up
