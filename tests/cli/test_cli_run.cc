@@ -252,7 +252,7 @@ TEST(CliRunDataset, TooShortARecordingSaysItDidNotInitialise) {
   EXPECT_NE(r.out.find("not initialised"), std::string::npos) << r.out;
   // The IMU noise in use: the fixture's sensor.yaml (EuRoC's) with the recording scales.
   EXPECT_NE(r.out.find("IMU noise (the dataset's): gyroscope 0.00016968 rad/s/sqrt(Hz), walk "
-                       "1.9393e-05; accelerometer 0.008 m/s^2/sqrt(Hz) (4 x stated), walk "
+                       "1.9393e-05; accelerometer 0.016 m/s^2/sqrt(Hz) (8 x stated), walk "
                        "0.00075 (0.25 x stated)"),
             std::string::npos)
       << r.out;

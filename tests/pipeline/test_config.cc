@@ -64,9 +64,9 @@ TEST(RunConfig, ARecordingsImuNoiseIsTheStatedOneWithTheAccelerometerScales) {
   c.estimator.imu.gravity_w = Vec3(0, 0, -9.80665);
   c.estimator.imu.accel_noise_density = 5e-3;
   c.estimator.imu.accel_random_walk = 1e-3;
-  // The defaults: x4 white noise, x0.25 random walk, on the dataset's densities.
+  // The defaults: x8 white noise, x0.25 random walk, on the dataset's densities.
   ImuParams imu = recordingImuParams(c, dataset);
-  EXPECT_DOUBLE_EQ(imu.accel_noise_density, 8e-3);
+  EXPECT_DOUBLE_EQ(imu.accel_noise_density, 1.6e-2);
   EXPECT_DOUBLE_EQ(imu.accel_random_walk, 7.5e-4);
   EXPECT_EQ(imu.gyro_noise_density, 1e-4);  // the gyroscope as stated
   EXPECT_EQ(imu.gyro_random_walk, 2e-5);
@@ -75,7 +75,7 @@ TEST(RunConfig, ARecordingsImuNoiseIsTheStatedOneWithTheAccelerometerScales) {
   EXPECT_EQ(stated.accel_noise_density, 2e-3);
   EXPECT_EQ(stated.accel_random_walk, 3e-3);
   // Without dataset noise (or not using it), the imu section's densities are scaled.
-  EXPECT_DOUBLE_EQ(recordingImuParams(c, std::nullopt).accel_noise_density, 2e-2);
+  EXPECT_DOUBLE_EQ(recordingImuParams(c, std::nullopt).accel_noise_density, 4e-2);
   c.use_dataset_imu_noise = false;
   EXPECT_DOUBLE_EQ(recordingImuParams(c, dataset).accel_random_walk, 2.5e-4);
   // Scales of 1 use the stated noise.

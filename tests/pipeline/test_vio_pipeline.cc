@@ -174,9 +174,9 @@ TEST(VioPipelineReal, Mh05InitialisesInFlightAndStaysNearTheTruth) {
   o.alignment = eval::Alignment::kSe3;
   const eval::EvalResult e = eval::evaluate(r.online, d.ground_truth, o);
   EXPECT_GE(e.matched, r.online.size() - 1);
-  // Issue 6's target: 0.055 m measured with the accelerometer noise of a recording in flight
-  // (RunConfig::accel_noise_scale); 0.120 m with the stated noise and an extra step at every
-  // keyframe (docs/benchmarks.md, "Accelerometer noise in flight").
+  // Issue 6's target: 0.062 m measured with the accelerometer noise of a recording in flight
+  // (RunConfig::accel_noise_scale, 8; 0.055 m with 4); 0.120 m with the stated noise and an
+  // extra step at every keyframe (docs/benchmarks.md, "The development set").
   EXPECT_LE(e.ate_m.rmse, 0.10) << "over " << e.distance_m << " m";
   // The smoothed keyframes: 0.014 m; a back-end that lost the vision constraints drifts by
   // decimetres.
@@ -218,7 +218,7 @@ double ateOf(const Trajectory& est, const Trajectory& gt) {
 
 // It starts at rest on the ground and takes off: a static start within 2 s of the first
 // frame, one world frame throughout (no re-initialisation), and the every-frame ATE within
-// 0.05 m (0.023 m measured over 15 m).
+// 0.05 m (0.024 m measured over 15 m).
 TEST(VioPipelineReplay, V1_02TakeOffInitialisesAtRestAndTracks) {
   const Dataset& d = v102Replay();
   const PipelineRun r = runDataset(d);
@@ -260,7 +260,8 @@ TEST(VioPipelineReplay, AnImuGapAndASecondOfBlackFramesAreBridged) {
 // Two and a half seconds without a usable image (longer than init.reinit_after_s): the
 // pipeline re-initialises, in flight, and continues in the same world frame (from the last
 // good estimate propagated by the IMU), so one alignment scores the whole run: its ATE stays
-// that of a drift of decimetres, where a new world frame would be off by metres.
+// that of a drift of decimetres (0.094 m measured), where a new world frame would be off by
+// metres.
 TEST(VioPipelineReplay, ARestartContinuesInTheSameWorldFrame) {
   const Dataset& d = v102Replay();
   Injected inject;

@@ -30,10 +30,10 @@ struct RunConfig {
   /// 5-10 times what the stated 0.002 m/s^2/sqrt(Hz) predicts (rotor vibration; Kalibr's own
   /// example for this IMU, the ADIS16448, states 0.01). With the white noise raised, the
   /// bias random walk EuRoC states (0.003 m/s^3/sqrt(Hz); Kalibr's example for the same IMU
-  /// 0.0002) lets the scale of the smoothed trajectory drift, hence the lower walk.
-  /// docs/benchmarks.md, "Accelerometer noise in flight", has the measurements and what the
-  /// scales do; 1 and 1 use the stated noise.
-  double accel_noise_scale = 4.0;
+  /// 0.0002) lets the scale of the smoothed trajectory drift, hence the lower walk. The
+  /// scales were chosen over the development set (four full-length EuRoC replays and MH_05:
+  /// docs/benchmarks.md, "The development set"); 1 and 1 use the stated noise.
+  double accel_noise_scale = 8.0;
   double accel_random_walk_scale = 0.25;
   DatasetOptions dataset;
   /// A new keyframe every this many camera frames (simulated sequence, known association).
