@@ -163,6 +163,7 @@ RunSummary finishRun(const RunRecord& run, eval::Alignment alignment, const std:
       }
       if (run.anchored_in_ground_truth_frame) {
         o.alignment = eval::Alignment::kNone;
+        o.nees_frame = eval::NeesFrame::kAligned;  // the identity
         const eval::EvalResult raw = eval::evaluate(scored, ground_truth, o);
         s.nees = raw.nees;
         if (raw.nees) {

@@ -92,7 +92,12 @@ ReplaySummary writeReplay(const std::string& source, const std::string& out,
   const fs::path base = fs::is_directory(fs::path(source) / "mav0", ec)
                             ? fs::path(source) / "mav0"
                             : fs::path(source);
-  const fs::path target(out);
+  // "dir/" and "dir" are the same folder; the temporary one goes beside it, not inside.
+  const fs::path target = fs::path(out).lexically_normal().parent_path() /
+                          fs::path(out).lexically_normal().filename();
+  if (out.empty() || target.filename().empty()) {
+    throw InputError(out, 0, "", "not a folder name for the replay");
+  }
   if (fs::exists(target, ec) && !(fs::is_directory(target, ec) && fs::is_empty(target, ec))) {
     throw InputError(out, 0, "", "exists and is not an empty folder: choose another --out");
   }
@@ -157,7 +162,8 @@ ReplaySummary writeReplay(const std::string& source, const std::string& out,
   ro.noise_sigma = o.render_noise;
   const sim::Renderer renderer(*camera, ro);
 
-  TemporaryFolder tmp(target.string() + fmt::format(".partial-{}", ::getpid()));
+  TemporaryFolder tmp(target.parent_path() /
+                      (target.filename().string() + fmt::format(".partial-{}", ::getpid())));
   const fs::path mav = tmp.path() / "mav0";
   fs::create_directories(mav / "cam0" / "data", ec);
   if (ec) throw InputError((mav / "cam0" / "data").string(), 0, "", "cannot create: " + ec.message());
@@ -217,7 +223,8 @@ ReplaySummary writeReplay(const std::string& source, const std::string& out,
                                               trajectory.end());
     return trajectory.stateAt(t).pose() * calib.T_b_c;
   };
-  std::atomic<std::size_t> next{0}, done{0};
+  std::atomic<std::size_t> next{0};
+  std::size_t done = 0;  // under `mutex`
   std::mutex mutex;
   std::exception_ptr failure;
   const auto work = [&] {
@@ -245,11 +252,9 @@ ReplaySummary writeReplay(const std::string& source, const std::string& out,
         }
         writeGrayPng((mav / "cam0" / "data" / fmt::format("{}.png", frames[k])).string(),
                      renderer.toImage(img, sim::frameNoiseSeed(o.seed, static_cast<std::int64_t>(k))));
-        const std::size_t d = ++done;
-        if (progress) {
-          const std::lock_guard<std::mutex> lock(mutex);
-          progress(d, n);
-        }
+        const std::lock_guard<std::mutex> lock(mutex);  // the count and its report in order
+        ++done;
+        if (progress) progress(done, n);
       } catch (...) {
         const std::lock_guard<std::mutex> lock(mutex);
         if (!failure) failure = std::current_exception();
@@ -258,7 +263,13 @@ ReplaySummary writeReplay(const std::string& source, const std::string& out,
     }
   };
   std::vector<std::thread> pool;
-  for (int i = 1; i < threads; ++i) pool.emplace_back(work);
+  try {
+    for (int i = 1; i < threads; ++i) pool.emplace_back(work);
+  } catch (...) {  // a thread could not be started: stop the others, then report
+    next = n;
+    for (auto& t : pool) t.join();
+    throw;
+  }
   work();
   for (auto& t : pool) t.join();
   if (failure) std::rethrow_exception(failure);

@@ -153,10 +153,11 @@ std::vector<Param> table(RunConfig& c) {
        "(1: as stated)", true);
 
   real("imu", "gap_gyro_sigma", &e.gap_gyro_sigma, 0, 100, "rad/s",
-       "a reading held across an IMU gap: the standard deviation of its error over the gap "
-       "(the motion's change)");
+       "a reading held across an IMU gap: the scale of its error (the motion's change), which "
+       "grows over the gap to about this times the gap's length / sqrt(2) in rotation");
   real("imu", "gap_accel_sigma", &e.gap_accel_sigma, 0, 1000, "m/s^2",
-       "a reading held across an IMU gap: the standard deviation of its error over the gap");
+       "a reading held across an IMU gap: the scale of its error, which grows over the gap to "
+       "about this times the gap's length / sqrt(2) in velocity");
   real("vision", "pixel_sigma", &e.pixel_sigma, 0, 100, "px",
        "standard deviation of a feature measurement", true);
   real("vision", "max_reprojection_error_px", &c.max_reprojection_error_px, 0, 1000, "px",
@@ -437,6 +438,7 @@ EstimatorParams estimatorParamsFrom(const RunConfig& config, double focal_length
   EstimatorParams p = config.estimator;
   p.focal_length = focal_length_px;
   p.triangulation.max_reprojection_error = config.max_reprojection_error_px / focal_length_px;
+  p.max_imu_gap_s = config.dataset.max_imu_gap_s;  // what the reader bridges as a gap
   return p;
 }
 

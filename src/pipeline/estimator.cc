@@ -16,10 +16,11 @@ Key X(std::size_t i) { return symbol('x', i); }
 Key V(std::size_t i) { return symbol('v', i); }
 Key B(std::size_t i) { return symbol('b', i); }
 
-/// Longest hold of one IMU reading integrated as one step [s], and the step a longer hold
-/// (a bridged gap) is split into [s].
+/// Longest hold of one IMU reading integrated as one step [s], the step a longer hold is split
+/// into [s], and the most steps one hold is split into (longer holds take longer steps).
 constexpr double kMaxHeldStepS = 0.01;
 constexpr double kHeldSubstepS = 0.005;
+constexpr double kMaxHeldSubsteps = 12000.0;
 
 }  // namespace
 
@@ -49,22 +50,27 @@ Estimator::Estimator(const EstimatorParams& params, Timestamp t0_ns, const NavSt
 
 void Estimator::integrateUntil(Timestamp t_ns) {
   if (!last_imu_ || t_ns <= integrated_until_) return;
-  // A reading held longer than kMaxHeldStepS is an IMU gap the reader bridged: it is
-  // integrated in equal steps of at most kHeldSubstepS (a keyframe interval inside a gap
-  // still has the samples its factor needs; one held step alone makes dp and dv fully
-  // correlated and Sigma_ij singular), each with the error of the held reading on top of
-  // the white noise: gap_*_sigma^2 times the number of steps, so that over the hold the
-  // velocity and rotation errors have about the standard deviations gap_*_sigma * dt of a
-  // reading off by gap_*_sigma throughout.
+  // A reading held longer than kMaxHeldStepS is integrated in equal steps of at most
+  // kHeldSubstepS: a keyframe interval inside an IMU gap the reader bridged still has the
+  // samples its factor needs (one held step alone makes dp and dv fully correlated and
+  // Sigma_ij singular). Past max_imu_gap_s after its sample the reading is no measurement of
+  // the motion any more: each step then adds the held reading's error, whose variance grows
+  // with the time tau since the sample (gap_*_sigma^2 tau / step), so that over a gap of T
+  // the velocity and rotation errors reach about gap_*_sigma * T / sqrt(2).
   const double dt = nsToSeconds(t_ns - integrated_until_);
-  if (dt <= kMaxHeldStepS) {
+  const double held_from = nsToSeconds(integrated_until_ - last_imu_->t_ns);  // tau at the start
+  if (dt <= kMaxHeldStepS && held_from + dt <= params_.max_imu_gap_s) {
     pim_.integrate(last_imu_->omega_b, last_imu_->acc_b, dt);
   } else {
-    const int steps = static_cast<int>(std::ceil(dt / kHeldSubstepS));
-    const double vg = params_.gap_gyro_sigma * params_.gap_gyro_sigma * steps;
-    const double va = params_.gap_accel_sigma * params_.gap_accel_sigma * steps;
+    const int steps =
+        static_cast<int>(std::min(std::ceil(dt / kHeldSubstepS), kMaxHeldSubsteps));
+    const double step = dt / steps;
     for (int k = 0; k < steps; ++k) {
-      pim_.integrate(last_imu_->omega_b, last_imu_->acc_b, dt / steps, vg, va);
+      const double tau = held_from + (k + 1) * step;
+      const double grow = tau > params_.max_imu_gap_s ? tau / step : 0.0;
+      pim_.integrate(last_imu_->omega_b, last_imu_->acc_b, step,
+                     params_.gap_gyro_sigma * params_.gap_gyro_sigma * grow,
+                     params_.gap_accel_sigma * params_.gap_accel_sigma * grow);
     }
   }
   integrated_until_ = t_ns;

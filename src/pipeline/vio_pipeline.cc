@@ -12,6 +12,10 @@
 namespace mvio {
 namespace {
 
+/// A re-initialisation continues from the last good estimate propagated by the IMU over at
+/// most this long [s].
+constexpr double kMaxRestartPropagationS = 10.0;
+
 double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -84,13 +88,18 @@ bool VioPipeline::isKeyframe(const frontend::FrameResult& f,
 void VioPipeline::continueWorldFrame(Timestamp t0_ns, std::vector<NavState>* states) const {
   if (!last_good_ || states->empty()) return;
   NavState from(last_good_->T_w_b, last_good_->v_w);
-  if (t0_ns > last_good_->t_ns) {
+  // Propagated by the IMU over at most kMaxRestartPropagationS: beyond, the last good
+  // position itself is nearer than an integration of seconds of readings with an old bias.
+  if (t0_ns > last_good_->t_ns &&
+      nsToSeconds(t0_ns - last_good_->t_ns) <= kMaxRestartPropagationS) {
     const PreintegratedImu pim = integrate(last_good_->t_ns, t0_ns, last_good_->bias);
     if (pim.numSamples() > 0) from = pim.predict(from, last_good_->bias);
   }
-  const auto yaw = [](const SO3& R) { return std::atan2(R.matrix()(1, 0), R.matrix()(0, 0)); };
+  // The yaw about gravity of the rotation between the two: well defined whatever the body's
+  // axes (EuRoC's body x points up, so the heading of one axis would not be).
   const NavState& first = states->front();
-  const SO3 Rz = SO3::exp(Vec3(0.0, 0.0, yaw(from.rotation()) - yaw(first.rotation())));
+  const Mat3 D = from.rotation().matrix() * first.rotation().matrix().transpose();
+  const SO3 Rz = SO3::exp(Vec3(0.0, 0.0, std::atan2(D(1, 0), D(0, 0))));
   const Vec3 p0 = first.position();
   for (NavState& x : *states) {
     x = NavState(Rz * x.rotation(), Rz * (x.position() - p0) + from.position(), Rz * x.velocity());
@@ -290,10 +299,14 @@ std::string VioPipeline::divergence(const KeyframeEstimate& e) {
 }
 
 void VioPipeline::reset(const std::string& why, FrameOutput* out) {
-  if (estimator_) {
+  // The segment's keyframes up to the last good one (none if the segment never had one:
+  // its world frame is not the run's).
+  if (estimator_ && last_good_) {
     for (std::size_t i = 0; i < estimator_->numKeyframes(); ++i) {
       KeyframeEstimate e = estimator_->estimate(i);
-      if (last_good_ && e.t_ns > last_good_->t_ns) break;
+      if (e.t_ns > last_good_->t_ns) break;
+      if (!e.T_w_b.translation().allFinite() || !e.v_w.allFinite()) continue;
+      if (!earlier_keyframes_.empty() && e.t_ns <= earlier_keyframes_.back().t_ns) continue;
       earlier_keyframes_.push_back(std::move(e));
     }
   }

@@ -209,6 +209,45 @@ TEST(Evaluate, ANearStaticStretchAlignsByTheOrientationsAndDoesNotFlip) {
   }
 }
 
+// The NEES anchored at the first pose: an estimate off the truth by a yaw and a translation
+// (a VIO's unobservable directions), plus errors zero at the first pose and growing after it,
+// drawn from a covariance that grows alike, reads 6 (3 and 3 for its parts), whatever the
+// yaw and translation between the two frames.
+TEST(Nees, AnchoredAtTheFirstPoseReadsSixForErrorsThatGrowFromIt) {
+  std::mt19937 rng(8);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const Trajectory gt = wobbly(400);
+  SimilarityTransform gauge;  // estimate frame -> truth frame
+  gauge.R = rotZ(25 * kDeg);
+  gauge.t = Vec3(1.0, -2.0, 0.3);
+  Trajectory est;
+  for (std::size_t k = 0; k < gt.size(); ++k) {
+    // Covariance k q^2 per axis (q^2 at the first pose, whose error is zero).
+    const double q = 0.002, sigma = q * std::sqrt(static_cast<double>(k));
+    Vec6 e;
+    for (int i = 0; i < 6; ++i) e(i) = sigma * n01(rng);
+    const Pose3 truth_in_est = gauge.applyInverse(gt[k].T_w_b);
+    TrajectoryState x = gt[k];
+    x.T_w_b = truth_in_est.retract(-e);  // local(est, truth) = e to first order
+    x.pose_covariance = Mat6::Identity() * (q * q * std::max<double>(1.0, static_cast<double>(k)));
+    est.push_back(x);
+  }
+  EvalOptions o = withAlignment(Alignment::kPosYaw, {1.0});
+  o.nees_frame = NeesFrame::kFirstPose;
+  const EvalResult first = evaluate(est, gt, o);
+  ASSERT_TRUE(first.nees);
+  EXPECT_NEAR(first.nees->mean, 6.0, 1.5);
+  EXPECT_NEAR(first.nees->rotation_mean, 3.0, 1.0);
+  EXPECT_NEAR(first.nees->position_mean, 3.0, 1.0);
+  EXPECT_EQ(toJson(first)["nees"]["frame"], "first");
+  // Without the anchoring (no alignment at all) the yaw and translation are errors.
+  o.alignment = Alignment::kNone;
+  o.nees_frame = NeesFrame::kAligned;
+  const EvalResult raw = evaluate(est, gt, o);
+  ASSERT_TRUE(raw.nees);
+  EXPECT_GT(raw.nees->mean, 1000.0);
+}
+
 TEST(Evaluate, NoneGivesTheRawError) {
   const Trajectory est = wobbly(100);
   SimilarityTransform shift;

@@ -122,7 +122,7 @@ TEST(Estimator, AKeyframeIntervalInsideAnImuGapGetsItsFactor) {
       est.addImu(sc.imu.samples[k]);
     }
   };
-  // Keyframes every 0.1 s; the ones at 1.1 and 1.2 s have no sample in their interval.
+  // Keyframes every 0.1 s; the ones at 1.1, 1.2 and 1.3 s have no sample in their interval.
   for (int i = 1; i <= 20; ++i) {
     const Timestamp t = secondsToNs(0.1 * i);
     feedUntil(t);

@@ -274,9 +274,15 @@ TEST(VioPipelineReplay, ARestartContinuesInTheSameWorldFrame) {
     if (nsToSeconds(s.t_ns - d.images.front().t_ns) > 11.5) ++after;
   }
   EXPECT_GE(after, 100u) << "the second segment";
-  const double ate = ateOf(r.online, d.ground_truth);
-  std::printf("whole-run every-frame ATE across the restart: %.3f m\n", ate);
-  EXPECT_LE(ate, 0.5);
+  eval::EvalOptions o;
+  o.alignment = eval::Alignment::kPosYaw;
+  const eval::EvalResult e = eval::evaluate(r.online, d.ground_truth, o);
+  std::printf("whole-run every-frame ATE across the restart: %.3f m, %.2f deg\n", e.ate_m.rmse,
+              e.rotation_deg.rmse);
+  EXPECT_LE(e.ate_m.rmse, 0.5);
+  // The yaw of the second segment is the first's: a restart that lost it by degrees would
+  // show here (one alignment for both segments).
+  EXPECT_LE(e.rotation_deg.max, 3.0);
   // The smoothed keyframes of both segments, in time order.
   ASSERT_GE(r.smoothed.size(), 2u);
   for (std::size_t i = 1; i < r.smoothed.size(); ++i) {

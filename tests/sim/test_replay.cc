@@ -118,6 +118,59 @@ TEST(Replay, BoxRoomImagesAreTheSceneThroughTheDistortedCamera) {
   EXPECT_EQ(surfaces.size(), 3u) << "samples on the walls, the floor and the ceiling";
 }
 
+// The box room's geometry, checked against a brute-force intersection with its six planes:
+// every ray from inside hits the nearest plane ahead of it, on the surface the hit names;
+// pointAt inverts the surface coordinates on all four walls, the floor and the ceiling; and
+// the wall's coordinate runs on continuously around the corners (and wraps at the last one).
+TEST(Replay, BoxRoomRaysHitTheNearestWallAndSurfaceCoordinatesInvert) {
+  const sim::SceneParams sp = sim::boxRoomAround({Vec3(-1, 0.5, 0.3), Vec3(3, 2.5, 1.5)}, 2);
+  const sim::Scene scene(sp);
+  const Vec2 lo = sp.box_min, hi = sp.box_max;
+  const double z0 = sp.floor_z, z1 = sp.floor_z + sp.room_height;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  std::set<int> walls;
+  for (int n = 0; n < 2000; ++n) {
+    const Vec3 o(lo.x() + (hi.x() - lo.x()) * (0.05 + 0.9 * u01(rng)),
+                 lo.y() + (hi.y() - lo.y()) * (0.05 + 0.9 * u01(rng)),
+                 z0 + (z1 - z0) * (0.05 + 0.9 * u01(rng)));
+    const Vec3 d(n01(rng), n01(rng), n01(rng));
+    const auto hit = scene.intersect(o, d);
+    ASSERT_TRUE(hit.has_value());
+    // The nearest of the six planes ahead.
+    double best = 1e300;
+    int face = -1;  // 0..3 walls y = lo, x = hi, y = hi, x = lo; 4 floor; 5 ceiling
+    const double planes[6] = {(lo.y() - o.y()) / d.y(), (hi.x() - o.x()) / d.x(),
+                              (hi.y() - o.y()) / d.y(), (lo.x() - o.x()) / d.x(),
+                              (z0 - o.z()) / d.z(),     (z1 - o.z()) / d.z()};
+    for (int f = 0; f < 6; ++f) {
+      if (planes[f] > 0 && planes[f] < best) {
+        best = planes[f];
+        face = f;
+      }
+    }
+    EXPECT_NEAR(hit->t, best, 1e-9 * best);
+    const sim::Surface expected =
+        face == 4 ? sim::Surface::kFloor : face == 5 ? sim::Surface::kCeiling : sim::Surface::kWall;
+    EXPECT_EQ(hit->surface, expected);
+    EXPECT_LT((scene.pointAt(hit->surface, hit->st) - hit->point).norm(), 1e-9);
+    if (face < 4) walls.insert(face);
+  }
+  EXPECT_EQ(walls.size(), 4u);
+  // Along the perimeter: corner (x_max, y_min) is at s = Lx, (x_max, y_max) at Lx + Ly, ...
+  const double lx = hi.x() - lo.x(), ly = hi.y() - lo.y();
+  EXPECT_NEAR(scene.wallLength(), 2 * (lx + ly), 1e-12);
+  const double z = 0.5 * (z0 + z1);
+  EXPECT_LT((scene.pointAt(sim::Surface::kWall, Vec2(lx, z)) - Vec3(hi.x(), lo.y(), z)).norm(), 1e-9);
+  EXPECT_LT((scene.pointAt(sim::Surface::kWall, Vec2(lx + ly, z)) - Vec3(hi.x(), hi.y(), z)).norm(),
+            1e-9);
+  EXPECT_LT((scene.pointAt(sim::Surface::kWall, Vec2(2 * lx + ly, z)) - Vec3(lo.x(), hi.y(), z)).norm(),
+            1e-9);
+  EXPECT_LT((scene.pointAt(sim::Surface::kWall, Vec2(2 * (lx + ly), z)) - Vec3(lo.x(), lo.y(), z)).norm(),
+            1e-9);
+}
+
 // The recorded trajectory interpolates on the manifold and returns the samples at their times.
 TEST(Replay, RecordedTrajectoryInterpolatesOnTheManifold) {
   const std::vector<GroundTruthState> gt =

@@ -19,9 +19,10 @@ namespace mvio {
 
 enum class ReplayImu {
   kRecorded,   ///< the recording's imu0/data.csv, byte for byte: its noise, biases, timing
-  kSynthetic,  ///< interval-consistent readings of the ground truth at its sample times, with
-               ///< white noise and bias random walks of imu0/sensor.yaml, from the ground
-               ///< truth's first bias
+  kSynthetic,  ///< interval-consistent readings of the ground truth (interpolated), at the
+               ///< recorded IMU's rate from the ground truth's first time, with white noise
+               ///< and bias random walks of imu0/sensor.yaml, from the ground truth's first
+               ///< bias
 };
 const char* toString(ReplayImu m);
 

@@ -34,10 +34,12 @@ struct EstimatorParams {
     triangulation.max_reprojection_error = 5.0 / focal_length;
   }
   ImuParams imu;
-  /// A reading held longer than one sample period (an IMU gap the reader bridged) is not a
-  /// measurement of the motion in the gap: its error is how much the motion changes. These
-  /// are that error's standard deviations over the whole hold [rad/s, m/s^2], added to the
-  /// held steps' noise so the interval's factor has the covariance the gap implies.
+  /// A reading held longer than max_imu_gap_s after its sample (an IMU gap the reader
+  /// bridged; the reader's dataset.max_imu_gap_s) is no measurement of the motion in the gap:
+  /// its error is how much the motion changes. gap_*_sigma [rad/s, m/s^2] scale that error
+  /// (see Estimator::integrateUntil), so that a gap's factor has the covariance the gap
+  /// implies: over a gap of T the rotation and velocity errors reach about sigma T / sqrt(2).
+  double max_imu_gap_s = 0.025;
   double gap_gyro_sigma = 0.5;
   double gap_accel_sigma = 2.0;
   Pose3 T_b_c;                  ///< camera-IMU extrinsic (camera to body)
