@@ -219,8 +219,9 @@ FaultCase stopAndGoCase(double stop_at_s, double rest_s, double moving_s) {
       "along the circle ({:g} s in all)",
       stop_at_s, kStop, rest_s, stop_at_s + 2.0 * kStop + rest_s + moving_s);
   c.expected =
-      "no re-initialisation and no divergence alarm; zero-velocity updates hold the position "
-      "within 1 cm at rest; the motion starts again without a jump";
+      "no re-initialisation and no divergence alarm; zero-velocity updates hold the smoothed "
+      "keyframes within 1 cm at rest (the online positions within 0.1 m: they carry the "
+      "smoother's corrections of the motion before); the motion starts again without a jump";
   c.trajectory = sim::stopAndGoTrajectory(sim::CircleParams(), stop_at_s, kStop, rest_s);
   c.duration_s = stop_at_s + 2.0 * kStop + rest_s + moving_s;
   c.rest_from_s = stop_at_s + kStop;

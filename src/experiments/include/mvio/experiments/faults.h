@@ -125,8 +125,8 @@ FaultCase staticStartCase(double rest_s, double moving_s);
 /// Stop and go: the circle, then the body slows to rest over 2 s at `stop_at_s`, stays
 /// exactly at rest for `rest_s` (a landing, a rig put down), and moves on for `moving_s`
 /// after speeding up again over 2 s. Expected: no re-initialisation, the zero-velocity
-/// updates hold the position within 1 cm while at rest, and the motion starts again without
-/// a jump.
+/// updates hold the smoothed keyframes within 1 cm while at rest (the online positions
+/// within 0.1 m), and the motion starts again without a jump.
 FaultCase stopAndGoCase(double stop_at_s, double rest_s, double moving_s);
 
 /// Pure rotation: the circle, then the body comes to rest and turns in place (a yaw swing,
