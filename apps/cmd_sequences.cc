@@ -148,16 +148,14 @@ struct Sequence {
   std::string log_tail;  ///< the last line of the log of a child that failed
 };
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 /// The last non-empty line of a log (shortened), for the row of a run that failed.
 std::string lastLine(const std::string& path) {
-  const std::string text = slurp(path);
+  std::string text;
+  try {
+    text = readFileWhole(path);
+  } catch (const InputError&) {
+    return "(no log)";
+  }
   std::size_t end = text.find_last_not_of(" \t\r\n");
   if (end == std::string::npos) return "(the log is empty)";
   const std::size_t begin = text.find_last_of("\r\n", end);
@@ -295,7 +293,7 @@ Row evaluateSequence(const Sequence& s, eval::Alignment primary, std::string* sv
     }
     nlohmann::json metrics;
     try {
-      metrics = nlohmann::json::parse(slurp(metrics_path));
+      metrics = nlohmann::json::parse(readFileWhole(metrics_path));
     } catch (const nlohmann::json::exception& e) {
       throw InputError(metrics_path, 0, "", e.what());
     }

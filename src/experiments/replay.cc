@@ -8,9 +8,7 @@
 #include <cmath>
 #include <exception>
 #include <filesystem>
-#include <fstream>
 #include <mutex>
-#include <sstream>
 #include <thread>
 
 #include <fmt/format.h>
@@ -34,14 +32,6 @@ std::string requireFile(const fs::path& p, const std::string& what) {
     throw InputError(p.string(), 0, "", fmt::format("missing {}", what));
   }
   return p.string();
-}
-
-std::string readWhole(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, 0, "", "cannot be read");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 /// Removes a partly written folder unless it was renamed into place.
@@ -171,9 +161,9 @@ ReplaySummary writeReplay(const std::string& source, const std::string& out,
   // IMU.
   if (o.imu == ReplayImu::kRecorded) {
     summary.imu_samples = imu.size();
-    writeFileAtomically((mav / "imu0" / "data.csv").string(), readWhole(imu_csv));
+    writeFileAtomically((mav / "imu0" / "data.csv").string(), readFileWhole(imu_csv));
     writeFileAtomically((mav / "state_groundtruth_estimate0" / "data.csv").string(),
-                        readWhole(gt_csv));
+                        readFileWhole(gt_csv));
   } else {
     if (!has_imu_yaml) {
       throw InputError(imu_yaml.string(), 0, "",
@@ -205,11 +195,11 @@ ReplaySummary writeReplay(const std::string& source, const std::string& out,
     writeEurocGroundTruth((mav / "state_groundtruth_estimate0" / "data.csv").string(), truth);
   }
   if (has_imu_yaml) {
-    writeFileAtomically((mav / "imu0" / "sensor.yaml").string(), readWhole(imu_yaml.string()));
+    writeFileAtomically((mav / "imu0" / "sensor.yaml").string(), readFileWhole(imu_yaml.string()));
   }
-  writeFileAtomically((mav / "cam0" / "sensor.yaml").string(), readWhole(cam_yaml));
+  writeFileAtomically((mav / "cam0" / "sensor.yaml").string(), readFileWhole(cam_yaml));
   if (fs::is_regular_file(base / "body.yaml", ec)) {
-    writeFileAtomically((mav / "body.yaml").string(), readWhole((base / "body.yaml").string()));
+    writeFileAtomically((mav / "body.yaml").string(), readFileWhole((base / "body.yaml").string()));
   }
 
   // Images, on `threads` threads; each frame's noise comes from its own seed, so the result

@@ -2,6 +2,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <random>
 
 #include <fmt/format.h>
@@ -34,6 +35,14 @@ void writeFileAtomically(const std::string& path, const std::string& content) {
     fs::remove(tmp, ec);
     throw InputError(path, 0, "", "cannot move the finished file into place");
   }
+}
+
+std::string readFileWhole(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, 0, "", "cannot be read");
+  std::string content((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw InputError(path, 0, "", "read failed");
+  return content;
 }
 
 namespace {

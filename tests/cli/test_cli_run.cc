@@ -24,12 +24,7 @@ namespace {
 namespace fs = std::filesystem;
 using testing::runCli;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using testing::slurp;
 
 TEST(CliRunConfig, PrintConfigIsAValidConfigurationFile) {
   const auto printed = runCli("run --print-config");

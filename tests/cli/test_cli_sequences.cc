@@ -27,12 +27,7 @@ namespace {
 namespace fs = std::filesystem;
 using testing::runCli;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using testing::slurp;
 
 /// A CSV file as rows of fields ("..." quoting, as the status of a failed row may need).
 std::vector<std::vector<std::string>> readCsv(const fs::path& p) {

@@ -63,12 +63,7 @@ TEST(Determinism, TheEstimatorGivesBitIdenticalKeyframesTwice) {
   expectBitIdentical(a.smoothed, b.smoothed, "smoothed");
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using testing::slurp;
 
 TEST(Determinism, TwoCliRunsWriteByteIdenticalTrajectories) {
   testing::TempDir dir;

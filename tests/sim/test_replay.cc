@@ -32,12 +32,7 @@ namespace {
 namespace fs = std::filesystem;
 const std::string kFixture = std::string(MVIO_FIXTURES_DIR) + "/euroc_mini";
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using testing::slurp;
 
 // The box room's images are the scene projected through the recording's camera model with
 // its distortion: each pixel of a noise-free render against the mean of the scene's albedo

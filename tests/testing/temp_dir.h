@@ -1,8 +1,9 @@
 #pragma once
-/// A fresh temporary folder per test, removed afterwards, and a file writer.
+/// A fresh temporary folder per test, removed afterwards, a file writer and a file reader.
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
 #include <string>
 
 namespace mvio::testing {
@@ -34,5 +35,13 @@ class TempDir {
  private:
   std::filesystem::path path_;
 };
+
+/// The bytes of a file ("" if it cannot be read).
+inline std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
 
 }  // namespace mvio::testing

@@ -8,6 +8,8 @@ namespace mvio {
 /// Writes `content` to a temporary file beside `path` and renames it into place, so a
 /// reader never sees a partial file. Creates the parent folder. InputError on failure.
 void writeFileAtomically(const std::string& path, const std::string& content);
+/// The whole content of a file, bytes as they are; InputError naming it if it cannot be read.
+std::string readFileWhole(const std::string& path);
 
 struct PlotSeries {
   std::string name;
