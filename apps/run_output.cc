@@ -145,8 +145,7 @@ RunSummary finishRun(const RunRecord& run, eval::Alignment alignment, const std:
     if (!run.config_yaml.empty()) writeFileAtomically(out + "/config.yaml", run.config_yaml);
   }
   // The whole run: a re-initialisation continues in the same world frame.
-  const Trajectory& scored = run.online;
-  if (!ground_truth.empty() && scored.size() >= 2) {
+  if (!ground_truth.empty() && run.online.size() >= 2) {
     eval::EvalOptions o;
     o.alignment = alignment;
     // The covariances grow from the first state's prior: the NEES is taken with the estimate
@@ -154,7 +153,7 @@ RunSummary finishRun(const RunRecord& run, eval::Alignment alignment, const std:
     // takes it without any alignment, below).
     o.nees_frame = eval::NeesFrame::kFirstPose;
     try {
-      s.online = eval::evaluate(scored, ground_truth, o);
+      s.online = eval::evaluate(run.online, ground_truth, o);
       m.update(eval::toJson(*s.online));
       s.nees = s.online->nees;
       if (run.smoothed.size() >= 2) {
@@ -164,7 +163,7 @@ RunSummary finishRun(const RunRecord& run, eval::Alignment alignment, const std:
       if (run.anchored_in_ground_truth_frame) {
         o.alignment = eval::Alignment::kNone;
         o.nees_frame = eval::NeesFrame::kAligned;  // the identity
-        const eval::EvalResult raw = eval::evaluate(scored, ground_truth, o);
+        const eval::EvalResult raw = eval::evaluate(run.online, ground_truth, o);
         s.nees = raw.nees;
         if (raw.nees) {
           m["nees"] = eval::toJson(raw)["nees"];

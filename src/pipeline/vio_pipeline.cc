@@ -466,9 +466,9 @@ FrameOutput VioPipeline::addFrame(Timestamp t_ns, const GrayImage& image) {
   if (out.keyframe) last_good_ = last_estimate_;
   // Drop IMU samples no one needs any more (keep a static-initialisation window).
   if (imu_.size() > 4000) {
-    const Timestamp keep =
-        std::min({last_estimate_.t_ns, last_good_ ? last_good_->t_ns : t_ns, t_ns}) -
-        secondsToNs(2.0);
+    // (last_good_ is last_estimate_ here: IMU is trimmed only while initialised, and every
+    // keyframe that passes the guards, the first one included, becomes the last good one.)
+    const Timestamp keep = std::min(last_estimate_.t_ns, t_ns) - secondsToNs(2.0);
     const auto it =
         std::find_if(imu_.begin(), imu_.end(), [&](const ImuSample& s) { return s.t_ns >= keep; });
     if (it != imu_.begin() && it != imu_.end()) imu_.erase(imu_.begin(), std::prev(it));
